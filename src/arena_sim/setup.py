@@ -1,0 +1,28 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'arena_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='DPSO maintainers',
+    maintainer_email='dpso-maintainers@example.com',
+    description='pymunk arena standing in for Khepera III hardware: bodies, IR sensors, slip, collisions, sim time.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'arena_sim = arena_sim.sim_node:main',
+            'bench_world = arena_sim.bench_world:main',
+        ],
+    },
+)

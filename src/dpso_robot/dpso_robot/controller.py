@@ -1,0 +1,106 @@
+"""Recurrent two-neuron ANN of the paper's Fig. 3 (one neuron per wheel).
+
+Weight layout (REFERENCE.md, Pugh's lab code), 24 weights:
+  w[0..8]   left neuron  <- ds0..ds8      w[9]  left bias
+  w[10..18] right neuron <- ds0..ds8      w[19] right bias
+  w[20] left<-left (recurrent)            w[21] left<-right (lateral)
+  w[22] right<-left (lateral)             w[23] right<-right (recurrent)
+Inputs: IR readings in [0, 1] (ds0..ds8 order), bias input 1, previous
+outputs = previous sigmoid values (0.5 at the start of an evaluation).
+Wheel speed = max_speed * (2 s - 1) in m/s.
+"""
+import numpy as np
+from scipy.special import expit
+
+MAX_WHEEL_SPEED = 0.25  # m/s (paper: 25 cm/s)
+NUM_SENSORS = 9
+NUM_WEIGHTS = 24
+INITIAL_OUTPUT = 0.5
+
+_L_IR = slice(0, 9)
+_R_IR = slice(10, 19)
+
+
+def ann_step(weights, ir, prev, out=None):
+    """One batched network update.
+
+    weights (n, 24), ir (n, 9), prev (n, 2) previous sigmoid outputs.
+    Returns the new sigmoid outputs (n, 2); written into `out` if given
+    (out may be `prev` itself: prev is fully read before out is written).
+    """
+    n = weights.shape[0]
+    act = np.empty((n, 2)) if out is None else out
+    pl = prev[:, 0]
+    pr = prev[:, 1]
+    left = np.einsum('ij,ij->i', weights[:, _L_IR], ir)
+    left += weights[:, 9]
+    left += weights[:, 20] * pl
+    left += weights[:, 21] * pr
+    right = np.einsum('ij,ij->i', weights[:, _R_IR], ir)
+    right += weights[:, 19]
+    right += weights[:, 22] * pl
+    right += weights[:, 23] * pr
+    act[:, 0] = left
+    act[:, 1] = right
+    return expit(act, out=act)  # overflow-safe logistic
+
+
+def wheel_speeds(outputs, max_speed=MAX_WHEEL_SPEED):
+    """Sigmoid outputs (n, 2) -> wheel speeds (n, 2) [m/s] in [-max, max]."""
+    v = outputs * (2.0 * max_speed)
+    v -= max_speed
+    return v
+
+
+class ControllerBank:
+    """Controllers of n robots updated together (one ann_step per call)."""
+
+    def __init__(self, weights, max_speed=MAX_WHEEL_SPEED):
+        w = np.array(weights, dtype=float, ndmin=2)
+        if w.ndim != 2 or w.shape[1] != NUM_WEIGHTS:
+            raise ValueError(f'weights must be (n, {NUM_WEIGHTS}), got {w.shape}')
+        self.weights = w
+        self.max_speed = float(max_speed)
+        self.prev = np.full((w.shape[0], 2), INITIAL_OUTPUT)
+
+    @property
+    def n(self):
+        return self.weights.shape[0]
+
+    def set_weights(self, i, w):
+        """Load new weights for robot i (does not reset its state)."""
+        w = np.asarray(w, dtype=float)
+        if w.shape != (NUM_WEIGHTS,):
+            raise ValueError(f'weights must have shape ({NUM_WEIGHTS},)')
+        self.weights[i] = w
+
+    def reset(self, i=None):
+        """Previous outputs back to 0.5 (all robots, or robot i)."""
+        if i is None:
+            self.prev.fill(INITIAL_OUTPUT)
+        else:
+            self.prev[i] = INITIAL_OUTPUT
+
+    def step(self, ir):
+        """ir (n, 9) in [0, 1] -> wheel speeds (n, 2) [m/s], a new array."""
+        ann_step(self.weights, np.asarray(ir, dtype=float), self.prev, out=self.prev)
+        return wheel_speeds(self.prev, self.max_speed)
+
+
+class Controller:
+    """Controller of one robot (a ControllerBank of size 1)."""
+
+    def __init__(self, weights, max_speed=MAX_WHEEL_SPEED):
+        self._bank = ControllerBank(np.asarray(weights, dtype=float).reshape(1, -1), max_speed)
+
+    @property
+    def weights(self):
+        return self._bank.weights[0]
+
+    def reset(self):
+        self._bank.reset()
+
+    def step(self, ir):
+        """ir (9,) in [0, 1] -> (v_left, v_right) [m/s]."""
+        v = self._bank.step(np.asarray(ir, dtype=float).reshape(1, NUM_SENSORS))
+        return float(v[0, 0]), float(v[0, 1])

@@ -1,0 +1,69 @@
+"""Floreano & Mondada obstacle-avoidance performance F = V (1 - sqrt(dv)) (1 - i).
+
+Exact definitions (REFERENCE.md, time averages over the T control steps of
+one evaluation, m = max wheel speed):
+  V  = mean_t clip((|vL| + |vR|) / (2 m), 0, 1)
+  dv = mean_t clip(|vL - vR| / (2 m), 0, 1)
+  i  = max_k mean_t clip(ir_k, 0, 1)     (k over the 9 sensors)
+The clips keep F in [0, 1] even when measured speeds exceed m (slip noise).
+F = 0 for an evaluation with no steps.
+"""
+import numpy as np
+
+from .controller import MAX_WHEEL_SPEED, NUM_SENSORS
+
+
+class PerformanceAccumulator:
+    """Running sums of the three terms for n robots."""
+
+    def __init__(self, n=1, max_speed=MAX_WHEEL_SPEED):
+        self.n = int(n)
+        self._scale = 1.0 / (2.0 * float(max_speed))
+        self._speed = np.zeros(self.n)
+        self._turn = np.zeros(self.n)
+        self._ir = np.zeros((self.n, NUM_SENSORS))
+        self.steps = np.zeros(self.n, dtype=np.int64)
+
+    def reset(self, i=None):
+        """Start a new evaluation for all robots, or for robot i only."""
+        idx = slice(None) if i is None else i
+        self._speed[idx] = 0.0
+        self._turn[idx] = 0.0
+        self._ir[idx] = 0.0
+        self.steps[idx] = 0
+
+    def add(self, v, ir):
+        """One control step: wheel speeds v (n, 2) [m/s], IR readings (n, 9)."""
+        v = np.asarray(v, dtype=float).reshape(self.n, 2)
+        ir = np.asarray(ir, dtype=float).reshape(self.n, NUM_SENSORS)
+        s = self._scale
+        self._speed += np.clip((np.abs(v[:, 0]) + np.abs(v[:, 1])) * s, 0.0, 1.0)
+        self._turn += np.clip(np.abs(v[:, 0] - v[:, 1]) * s, 0.0, 1.0)
+        self._ir += np.clip(ir, 0.0, 1.0)
+        self.steps += 1
+
+    def terms(self):
+        """(V, dv, i), each (n,); zeros where no steps were added."""
+        t = np.maximum(self.steps, 1)
+        return self._speed / t, self._turn / t, (self._ir / t[:, None]).max(axis=1)
+
+    def performance(self):
+        """F (n,) in [0, 1]; 0 for robots with no steps."""
+        V, dv, i = self.terms()
+        f = V * (1.0 - np.sqrt(dv)) * (1.0 - i)
+        return np.where(self.steps > 0, np.clip(f, 0.0, 1.0), 0.0)
+
+
+def performance_of(v_series, ir_series, max_speed=MAX_WHEEL_SPEED):
+    """F of one robot from wheel speeds (T, 2) [m/s] and IR readings (T, 9)."""
+    v = np.asarray(v_series, dtype=float).reshape(-1, 2)
+    ir = np.asarray(ir_series, dtype=float).reshape(-1, NUM_SENSORS)
+    if len(v) != len(ir):
+        raise ValueError('v_series and ir_series must have the same length')
+    if len(v) == 0:
+        return 0.0
+    s = 1.0 / (2.0 * max_speed)
+    V = np.clip((np.abs(v[:, 0]) + np.abs(v[:, 1])) * s, 0, 1).mean()
+    dv = np.clip(np.abs(v[:, 0] - v[:, 1]) * s, 0, 1).mean()
+    i = np.clip(ir, 0, 1).mean(axis=0).max()
+    return float(V * (1.0 - np.sqrt(dv)) * (1.0 - i))
