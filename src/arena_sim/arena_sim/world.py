@@ -6,7 +6,9 @@ Model
 -----
 * Square arena ``[0, arena_size]^2`` bounded by 4 static thick segments whose inner faces lie exactly
   on x, y in {0, size}.  Robots are pymunk dynamic circles (radius ``body_radius``, mass ``mass``),
-  elasticity 0 (bumps do not bounce), friction ``friction``.
+  elasticity 0 (bumps do not bounce), friction ``friction`` (default 0: a contact force on a circle
+  then passes through its centre, so bumps push but never spin a robot, whose heading stays under
+  wheel control; robots meeting a wall or each other at an angle slide along).
 * Differential drive, velocity-driven: each control step the commands are clipped to
   +-``max_wheel_speed`` and slipped, ``actual = cmd * (1 + U(-slip, slip))`` per wheel per step; then
   ``v = (vl + vr) / 2``, ``omega = (vr - vl) / axle_length``.  The body's velocity is set ONCE per
@@ -56,7 +58,7 @@ class WorldConfig:
     control_dt: float = 0.064        # s (paper)
     substeps: int = 8                # physics substeps per control step (see bench / tests)
     mass: float = 0.69               # kg
-    friction: float = 0.3            # robot-robot / robot-wall Coulomb friction
+    friction: float = 0.0            # contact friction; 0: bumper contacts exert no torque (see doc)
     collision_slop: float = 2e-4     # m, overlap pymunk leaves uncorrected
     collision_bias: float = 1e-12    # fraction of an overlap left after 1 s (pymunk; ~20 %/substep fix)
     placement_margin: float = 0.01   # m, clearance used by place_randomly / teleport_random

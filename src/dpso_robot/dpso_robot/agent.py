@@ -1,0 +1,212 @@
+"""One robot's learning timeline: evaluations, shuffles, exchange windows, final selection.
+
+Pure logic shared by the ROS robot node and the headless runner. The caller runs each
+`Segment` for its duration (controller and performance are per-step work it does itself) and
+calls `finish()` at its end; the agent answers with the next segment and the events the
+caller must act on (broadcast bests, save a checkpoint, log an evaluation, ...).
+
+Per iteration (paper Fig. 1 and Sec. 6.1), for each planned evaluation: evaluate for
+eval_seconds, then shuffle for shuffle_seconds (random wheel speeds, or a random
+reposition asked of the simulator). The shuffle after the iteration's last evaluation is the
+exchange window: own bests are broadcast at its start and the particles move at its end, with
+the neighbourhood measured at the end of the last evaluation.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SHUFFLES = ('random_walk', 'reposition')
+
+
+@dataclass
+class AgentConfig:
+    iterations: int = 50          # PSO iterations after the initial evaluation
+    eval_seconds: float = 30.0    # [s]
+    shuffle_seconds: float = 3.0  # [s]
+    shuffle: str = 'reposition'   # 'random_walk' (real robots) or 'reposition' (simulation)
+    final_repeats: int = 5        # final selection: evaluations of each candidate (0 = skip)
+    max_speed: float = 0.25       # [m/s]
+
+    def __post_init__(self):
+        if self.shuffle not in SHUFFLES:
+            raise ValueError(f'shuffle must be one of {SHUFFLES}, not {self.shuffle!r}')
+        if self.iterations < 0 or self.eval_seconds <= 0 or self.shuffle_seconds < 0:
+            raise ValueError('iterations >= 0, eval_seconds > 0, shuffle_seconds >= 0')
+
+
+@dataclass
+class Segment:
+    kind: str                           # 'evaluate' | 'shuffle' | 'done'
+    duration: float = 0.0               # [s]
+    weights: np.ndarray = None          # evaluate: the controller's 24 weights
+    particle_id: int = -1               # evaluate: whose candidate
+    eval_kind: str = ''                 # evaluate: 'new' | 'best' | 'select' | 'fixed'
+    wheel_speeds: tuple = (0.0, 0.0)    # shuffle: constant wheel speeds [m/s]
+    reposition: bool = False            # shuffle: ask the simulator for a random pose
+    exchange: bool = False              # shuffle: the iteration's exchange window
+    iteration: int = 0
+
+
+@dataclass
+class Event:
+    kind: str      # 'evaluated' | 'broadcast' | 'moved' | 'checkpoint' | 'selected'
+    data: dict = field(default_factory=dict)
+
+
+class Agent:
+    """Sequences a RobotLearner's evaluations in time. State that matters survives to_dict."""
+
+    def __init__(self, learner, config, rng):
+        self.learner = learner
+        self.cfg = config
+        self.rng = rng                    # shuffle draws only (the learner has its own)
+        self.stage = 'learning'           # 'learning' -> 'selecting' -> 'done'
+        self.selection = {}               # particle id -> list of scores
+        self.ranges = None                # latest measured {robot id: range [m]}
+        self._ranges_at_end = None
+        self._current = None
+
+    # --- inputs from the caller ---------------------------------------------
+    def set_ranges(self, ranges):
+        """Latest relative-positioning measurement {robot id: range [m]}."""
+        self.ranges = dict(ranges)
+
+    # --- the timeline ------------------------------------------------------
+    def start(self):
+        """First segment (also after a resume from a checkpoint)."""
+        if self.stage == 'learning' and self.learner.phase == 'move':
+            # Resumed inside an exchange window: broadcast again, then move at its end.
+            self._ranges_at_end = self.ranges
+            seg = self._shuffle(exchange=True)
+            return seg, [Event('broadcast', {'records': self._own_records()})]
+        return self._next_evaluation(), []
+
+    def finish(self, score=None):
+        """The current segment ended; `score` is its performance when it was an evaluation."""
+        seg, events = self._current, []
+        if seg is None or seg.kind == 'done':
+            return self._set(Segment('done')), events
+        if seg.kind == 'evaluate':
+            events.append(Event('evaluated', {'particle_id': seg.particle_id, 'kind': seg.eval_kind,
+                                              'iteration': seg.iteration, 'score': float(score),
+                                              'weights': seg.weights}))
+            if self.stage == 'learning':
+                ev = next(e for e in self.learner.plan()
+                          if (e.particle_id, e.kind) == (seg.particle_id, seg.eval_kind))
+                self.learner.record(ev, score)
+                if not self.learner.pending():
+                    self._ranges_at_end = self.ranges
+                    records = self.learner.finish_evaluations()
+                    events.append(Event('broadcast', {'records': records}))
+                    events.append(Event('checkpoint'))
+                    return self._set(self._shuffle(exchange=True)), events
+                events.append(Event('checkpoint'))
+            else:
+                self.selection.setdefault(seg.particle_id, []).append(float(score))
+                events.append(Event('checkpoint'))
+            return self._set(self._shuffle()), events
+        # a shuffle ended
+        if seg.exchange:
+            if self.learner.iteration >= self.cfg.iterations:
+                self.stage = 'selecting' if self.cfg.final_repeats > 0 else 'done'
+            else:
+                used = self.learner.move(self._ranges_at_end)
+                events.append(Event('moved', {'neighbourhoods': used,
+                                              'iteration': self.learner.iteration}))
+            events.append(Event('checkpoint'))
+        nxt = self._next_evaluation()
+        if nxt.kind == 'done' and self.stage == 'selecting':
+            self.stage = 'done'
+            events.append(Event('selected', {'means': self.selection_means()}))
+            events.append(Event('checkpoint'))
+        return nxt, events
+
+    def selection_means(self):
+        return {pid: float(np.mean(s)) for pid, s in sorted(self.selection.items())}
+
+    # --- internals ------------------------------------------------------------
+    def _set(self, seg):
+        self._current = seg
+        return seg
+
+    def _own_records(self):
+        return [self.learner.known_bests[p] for p in sorted(self.learner.particles)
+                if p in self.learner.known_bests]
+
+    def _next_evaluation(self):
+        if self.stage == 'learning':
+            done = set(self.learner._scores)
+            for ev in self.learner.plan():
+                if (ev.particle_id, ev.kind) not in done:
+                    return self._set(Segment('evaluate', self.cfg.eval_seconds, ev.weights,
+                                             ev.particle_id, ev.kind,
+                                             iteration=self.learner.iteration))
+            raise RuntimeError('learning stage with nothing left to evaluate')
+        if self.stage == 'selecting':
+            for pid in sorted(self.learner.particles):
+                if len(self.selection.get(pid, [])) < self.cfg.final_repeats:
+                    p = self.learner.particles[pid]
+                    return self._set(Segment('evaluate', self.cfg.eval_seconds,
+                                             p.best_position.copy(), pid, 'select',
+                                             iteration=self.learner.iteration))
+        return self._set(Segment('done'))
+
+    def _shuffle(self, exchange=False):
+        return self._set(make_shuffle(self.cfg, self.rng, exchange, self.learner.iteration))
+
+    # --- persistence ------------------------------------------------------------
+    def to_dict(self):
+        return {'learner': self.learner.to_dict(), 'stage': self.stage,
+                'selection': {str(k): v for k, v in self.selection.items()},
+                'shuffle_rng': self.rng.bit_generator.state}
+
+    def restore(self, d):
+        """Restore agent-level state saved by to_dict (the learner is rebuilt by the caller)."""
+        self.stage = d['stage']
+        self.selection = {int(k): [float(x) for x in v] for k, v in d['selection'].items()}
+        self.rng.bit_generator.state = d['shuffle_rng']
+
+
+def make_shuffle(cfg, rng, exchange=False, iteration=0):
+    """A shuffle segment: random reposition, or one random speed per wheel for its duration."""
+    if cfg.shuffle == 'reposition':
+        return Segment('shuffle', cfg.shuffle_seconds, reposition=True, exchange=exchange,
+                       iteration=iteration)
+    v = rng.uniform(-cfg.max_speed, cfg.max_speed, size=2)
+    return Segment('shuffle', cfg.shuffle_seconds, wheel_speeds=(float(v[0]), float(v[1])),
+                   exchange=exchange, iteration=iteration)
+
+
+def segment_steps(duration, dt):
+    """Control steps a segment lasts: the first step k with k dt >= duration - dt/2."""
+    return max(1, int(np.ceil((duration - 0.5 * dt) / dt - 1e-9)))
+
+
+class FixedSchedule:
+    """Evaluate one fixed controller `repeats` times with shuffles (final protocol)."""
+
+    def __init__(self, weights, repeats, config, rng):
+        self.weights = np.asarray(weights, dtype=float)
+        self.repeats = int(repeats)
+        self.cfg = config
+        self.rng = rng
+        self.scores = []
+        self._in_eval = False
+
+    def start(self):
+        return self._evaluate(), []
+
+    def _evaluate(self):
+        self._in_eval = True
+        return Segment('evaluate', self.cfg.eval_seconds, self.weights, -1, 'fixed')
+
+    def finish(self, score=None):
+        if self._in_eval:
+            self._in_eval = False
+            self.scores.append(float(score))
+            ev = [Event('evaluated', {'particle_id': -1, 'kind': 'fixed', 'iteration': 0,
+                                      'score': float(score), 'weights': self.weights})]
+            if len(self.scores) >= self.repeats:
+                return Segment('done'), ev
+            return make_shuffle(self.cfg, self.rng), ev
+        return self._evaluate(), []

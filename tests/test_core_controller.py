@@ -1,0 +1,102 @@
+import numpy as np
+from scipy.special import expit
+
+from dpso_robot.controller import (MAX_WHEEL_SPEED, NUM_WEIGHTS, Controller, ControllerBank,
+                                   ann_step, wheel_speeds)
+
+
+def test_zero_weights_stand_still():
+    c = Controller(np.zeros(NUM_WEIGHTS))
+    for _ in range(3):
+        assert c.step(np.random.default_rng(0).random(9)) == (0.0, 0.0)
+
+
+def test_layout_single_sensor_weight_drives_left_only():
+    w = np.zeros(24)
+    w[3] = 2.0
+    ir = np.zeros(9)
+    ir[3] = 0.5
+    vl, vr = Controller(w).step(ir)
+    assert np.isclose(vl, MAX_WHEEL_SPEED * (2 * expit(1.0) - 1))
+    assert vr == 0.0
+    ir2 = np.zeros(9)
+    ir2[4] = 1.0                      # another sensor has no effect
+    assert Controller(w).step(ir2) == (0.0, 0.0)
+
+
+def test_layout_right_neuron_and_biases():
+    w = np.zeros(24)
+    w[10 + 8] = -3.0                  # right <- ds8
+    w[9] = 0.7                        # left bias
+    ir = np.zeros(9)
+    ir[8] = 1.0
+    vl, vr = Controller(w).step(ir)
+    assert np.isclose(vl, 0.25 * (2 * expit(0.7) - 1))
+    assert np.isclose(vr, 0.25 * (2 * expit(-3.0) - 1))
+    w = np.zeros(24)
+    w[19] = -1.0
+    vl, vr = Controller(w).step(np.zeros(9))
+    assert vl == 0.0 and np.isclose(vr, 0.25 * (2 * expit(-1.0) - 1))
+
+
+def test_recurrent_weights_matter_from_second_step():
+    w = np.zeros(24)
+    w[9] = 1.0                        # left bias
+    w[22] = 4.0                       # right <- left (lateral)
+    c = Controller(w)
+    # step 1: prev = (0.5, 0.5) -> right act = 4*0.5 = 2
+    vl1, vr1 = c.step(np.zeros(9))
+    s_l1 = expit(1.0)
+    assert np.isclose(vr1, 0.25 * (2 * expit(2.0) - 1))
+    vl2, vr2 = c.step(np.zeros(9))
+    assert np.isclose(vl2, vl1)
+    assert np.isclose(vr2, 0.25 * (2 * expit(4.0 * s_l1) - 1))
+    c.reset()
+    assert np.isclose(c.step(np.zeros(9))[1], vr1)
+
+
+def test_recurrent_self_weight_uses_previous_output():
+    # with prev = 0.5 a recurrent weight r shifts the first activation by r/2,
+    # then by r * s(previous): the second step differs from the first
+    w = np.zeros(24)
+    w[23] = -2.0
+    w[19] = 1.0
+    c = Controller(w)
+    v1 = c.step(np.zeros(9))[1]
+    v2 = c.step(np.zeros(9))[1]
+    assert np.isclose(v1, 0.25 * (2 * expit(0.0) - 1))
+    assert np.isclose(v2, 0.25 * (2 * expit(1.0 - 2.0 * 0.5) - 1))
+    v3 = c.step(np.zeros(9))[1]
+    assert np.isclose(v3, v2)         # fixed point at s = 0.5
+
+
+def test_bank_matches_single_controllers_and_no_overflow():
+    rng = np.random.default_rng(1)
+    W = rng.uniform(-20, 20, (4, 24))
+    W[0] *= 1e3                       # huge activations must not overflow
+    bank = ControllerBank(W)
+    singles = [Controller(w) for w in W]
+    for _ in range(5):
+        ir = rng.random((4, 9))
+        v = bank.step(ir)
+        assert np.all(np.isfinite(v)) and np.all(np.abs(v) <= MAX_WHEEL_SPEED)
+        for i, c in enumerate(singles):
+            assert np.allclose(v[i], c.step(ir[i]))
+    bank.set_weights(2, np.zeros(24))
+    bank.reset(2)
+    assert np.all(bank.step(rng.random((4, 9)))[2] == 0.0)
+
+
+def test_ann_step_pure_and_out():
+    rng = np.random.default_rng(2)
+    W, ir, prev = rng.normal(size=(3, 24)), rng.random((3, 9)), rng.random((3, 2))
+    prev0 = prev.copy()
+    s = ann_step(W, ir, prev)
+    assert np.array_equal(prev, prev0)
+    act_l = (W[:, :9] * ir).sum(1) + W[:, 9] + W[:, 20] * prev[:, 0] + W[:, 21] * prev[:, 1]
+    act_r = (W[:, 10:19] * ir).sum(1) + W[:, 19] + W[:, 22] * prev[:, 0] + W[:, 23] * prev[:, 1]
+    assert np.allclose(s, expit(np.stack([act_l, act_r], 1)))
+    out = prev.copy()
+    ann_step(W, ir, out, out=out)     # in place on prev is allowed
+    assert np.allclose(out, s)
+    assert np.allclose(wheel_speeds(np.array([[0.0, 1.0]]), 0.25), [[-0.25, 0.25]])
