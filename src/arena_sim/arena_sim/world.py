@@ -200,15 +200,16 @@ class World:
         self._active[i] = active
         self._active_idx = [int(j) for j in np.flatnonzero(self._active)]
 
-    def _free_pose(self, others: np.ndarray, max_tries: int = 10000):
+    def _free_pose(self, others: np.ndarray, max_tries: int = 10000, rng=None):
+        rng = self.rng if rng is None else rng
         c = self.cfg
         lo = c.body_radius + c.placement_margin
         hi = c.arena_size - lo
         dmin2 = (2.0 * c.body_radius + c.placement_margin) ** 2
         for _ in range(max_tries):
-            x, y = self.rng.uniform(lo, hi, size=2)
+            x, y = rng.uniform(lo, hi, size=2)
             if others.size == 0 or np.min((others[:, 0] - x) ** 2 + (others[:, 1] - y) ** 2) >= dmin2:
-                theta = float(wrap_angle(self.rng.uniform(-math.pi, math.pi)))
+                theta = float(wrap_angle(rng.uniform(-math.pi, math.pi)))
                 return float(x), float(y), theta
         raise RuntimeError('no free pose found; arena too crowded')
 
@@ -220,7 +221,10 @@ class World:
             self.set_pose(i, x, y, th)
             placed.append((x, y))
 
-    def teleport_random(self, i: int) -> None:
-        """Move robot i to a random pose free of walls and the other active robots."""
+    def teleport_random(self, i: int, rng=None) -> None:
+        """Move robot i to a random pose free of walls and the other active robots.
+
+        rng: the generator to draw from (default: the world's). A per-robot stream makes the
+        result independent of the order in which several robots ask."""
         others = [j for j in self._active_idx if j != i]
-        self.set_pose(i, *self._free_pose(self._pose[others, :2]))
+        self.set_pose(i, *self._free_pose(self._pose[others, :2], rng=rng))

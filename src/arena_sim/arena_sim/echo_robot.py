@@ -1,0 +1,66 @@
+"""Minimal stand-in for a robot node, for lockstep tests and the ROS bench.
+
+Answers every ``robot_<id>/ir_proximity`` message with a ``robot_<id>/cmd_vel`` TwistStamped
+carrying the same stamp and a constant body twist (``linear`` [m/s], ``angular`` [rad/s]).
+
+    python -m arena_sim.echo_robot --ros-args -p robot_id:=3
+"""
+from __future__ import annotations
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from geometry_msgs.msg import TwistStamped
+
+from dpso_interfaces.msg import IrProximity
+
+from .sim_node import make_executor
+
+
+class EchoRobot(Node):
+
+    def __init__(self):
+        super().__init__('echo_robot')
+        self.robot_id = self.declare_parameter('robot_id', 0, ParameterDescriptor(
+            description='robot index: topics robot_<id>/ir_proximity and robot_<id>/cmd_vel',
+            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)])).value
+        lin = self.declare_parameter('linear', 0.25, ParameterDescriptor(
+            description='forward speed commanded [m/s]',
+            floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=1.0)])).value
+        ang = self.declare_parameter('angular', 0.0, ParameterDescriptor(
+            description='turn rate commanded [rad/s]',
+            floating_point_range=[FloatingPointRange(from_value=-20.0, to_value=20.0)])).value
+        self.out = TwistStamped()
+        self.out.header.frame_id = f'robot_{self.robot_id}/base_link'
+        self.out.twist.linear.x = float(lin)
+        self.out.twist.angular.z = float(ang)
+        self.pub = self.create_publisher(
+            TwistStamped, f'robot_{self.robot_id}/cmd_vel',
+            QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
+        self.create_subscription(IrProximity, f'robot_{self.robot_id}/ir_proximity',
+                                 self.on_ir, qos_profile_sensor_data)
+
+    def on_ir(self, msg):
+        self.out.header.stamp = msg.header.stamp
+        self.pub.publish(self.out)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = EchoRobot()
+        rclpy.spin(node, make_executor())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

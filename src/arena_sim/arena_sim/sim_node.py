@@ -1,0 +1,406 @@
+"""ROS 2 front end of the arena: serves :class:`arena_sim.world.World` the way real Khepera III
+drivers would appear to robot nodes.  Thin glue only: physics and sensing live in ``world.py``.
+
+Per robot ``i`` (namespace ``robot_<i>``, relative names):
+
+* publishes ``robot_<i>/ir_proximity`` (dpso_interfaces/IrProximity) and ``robot_<i>/joint_states``
+  (sensor_msgs/JointState, wheel joint velocities [rad/s]) every control step, sensor-data QoS
+  (best effort, keep last 5), ``header.stamp`` = sim time at which the readings were taken;
+* subscribes ``robot_<i>/cmd_vel`` (geometry_msgs/TwistStamped, reliable, keep last 10).
+
+Global: ``/clock`` (rosgraph_msgs/Clock, reliable keep last 10, which best-effort clock subscribers
+such as rclpy's TimeSource also match), ``/arena_sim/true_poses`` (dpso_interfaces/TruePoses,
+reliable keep last 10; for the relative-positioning emulator and monitoring only), services
+``/arena_sim/randomize_pose`` and ``/arena_sim/set_active``.
+
+Modes
+-----
+``lockstep``: the world goes from step k to k+1 as soon as every active, live robot has answered
+step k's readings with a cmd_vel stamped with step k's stamp (event driven, from the cmd_vel
+callback).  A robot that has not answered after ``step_timeout`` wall seconds is marked silent
+(logged), treated as stopped (0, 0) and no longer waited for, until it sends a command again.  At
+startup step 0's readings are re-published every 0.5 s until every active robot has answered (or
+``startup_timeout``).  When no active robot is live the simulation pauses and re-publishes the
+current readings every 0.5 s until one answers.  Commands stamped with an earlier step are counted
+and ignored (but show that a silent robot is alive again).
+``realtime``: a wall timer steps every ``control_dt / realtime_factor`` with the latest commands; a
+robot whose last command is older than ``step_timeout`` wall seconds is treated as stopped.
+
+The node produces sim time, it does not use it.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import TwistStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from dpso_interfaces.msg import IrProximity, TruePoses
+from dpso_interfaces.srv import RandomizePose, SetActive
+from dpso_robot.diff_drive import twist_to_wheels, wheel_to_joint_velocity
+
+from .world import World, WorldConfig
+
+RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+WHEEL_JOINTS = ['left_wheel_joint', 'right_wheel_joint']
+REPUBLISH_PERIOD = 0.5      # wall s between re-publications while waiting at startup / paused
+WATCHDOG_PERIOD = 0.025     # wall s of the timeout timer (lockstep)
+
+
+def make_executor():
+    """EventsExecutor when this rclpy has it (much faster here), else SingleThreadedExecutor."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except Exception:  # noqa: BLE001 - older rclpy, or it failed to construct
+        return SingleThreadedExecutor()
+
+
+def _fdesc(text, lo=None, hi=None, step=0.0):
+    d = ParameterDescriptor(description=text)
+    if lo is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                     step=float(step))]
+    return d
+
+
+def _idesc(text, lo=None, hi=None):
+    d = ParameterDescriptor(description=text)
+    if lo is not None:
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    return d
+
+
+def ns_to_time(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def time_to_ns(t) -> int:
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
+class ArenaSim(Node):
+
+    def __init__(self):
+        super().__init__('arena_sim')
+        p = self.declare_parameter
+        self.n = p('robots', 10, _idesc('number of robots (namespaces robot_0 .. robot_<n-1>)',
+                                        1, 100)).value
+        arena = p('arena_size', 3.0, _fdesc('side of the square arena [m]', 0.5, 100.0)).value
+        seed = p('seed', 0, _idesc('seed of the world generator: one seed gives one run')).value
+        slip = p('slip_noise', 0.1, _fdesc('relative uniform wheel slip per step', 0.0, 1.0)).value
+        ir_noise = p('ir_noise', 0.05, _fdesc('IR noise amplitude at max range', 0.0, 1.0)).value
+        dt = p('control_dt', 0.064, _fdesc('control step [s]', 0.001, 1.0)).value
+        substeps = p('substeps', WorldConfig.substeps,
+                     _idesc('physics substeps per control step', 1, 1000)).value
+        self.mode = p('mode', 'lockstep', ParameterDescriptor(
+            description="'lockstep': step when every live robot answered; "
+                        "'realtime': step on a wall timer")).value
+        rtf = p('realtime_factor', 1.0, _fdesc('sim s per wall s in realtime mode',
+                                               0.01, 1000.0)).value
+        self.step_timeout = p('step_timeout', 1.0, _fdesc(
+            'wall s a step waits for a silent robot before treating it as stopped',
+            0.001, 3600.0)).value
+        self.startup_timeout = p('startup_timeout', 60.0, _fdesc(
+            'wall s to wait for all robots before starting anyway', 0.0, 86400.0)).value
+        self.clock_every = p('clock_every', 1, _idesc('publish /clock every N steps',
+                                                      1, 100000)).value
+        self.poses_every = p('poses_every', 1, _idesc('publish true poses every N steps',
+                                                      1, 100000)).value
+        self.max_steps = p('max_steps', 0, _idesc('stop after this many steps (0 = unlimited)',
+                                                  0, 2**62)).value
+        self.log_every = p('log_every', 1000, _idesc(
+            'debug log line (sim time, real-time factor) every N steps', 1, 10**9)).value
+        if self.mode not in ('lockstep', 'realtime'):
+            raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+
+        self.cfg = WorldConfig(arena_size=arena, n_robots=self.n, slip_noise=slip,
+                               ir_noise=ir_noise, control_dt=dt, substeps=substeps)
+        self.world = World(self.cfg, np.random.default_rng(seed))
+        self.dt_ns = int(round(dt * 1e9))
+
+        n = self.n
+        self.cmd = np.zeros((n, 2))                 # latest wheel command [m/s]
+        self.answered = np.zeros(n, dtype=bool)     # answered the current step (lockstep)
+        self.live = np.ones(n, dtype=bool)          # not marked silent
+        self.last_cmd_wall = np.full(n, time.monotonic())  # realtime: wall time of latest command
+        self.stale_commands = 0
+        self.invalid_commands = 0
+        self.started = False
+        self.done = False
+
+        self.ir_pubs, self.js_pubs = [], []
+        for i in range(n):
+            self.ir_pubs.append(self.create_publisher(
+                IrProximity, f'robot_{i}/ir_proximity', qos_profile_sensor_data))
+            self.js_pubs.append(self.create_publisher(
+                JointState, f'robot_{i}/joint_states', qos_profile_sensor_data))
+            self.create_subscription(TwistStamped, f'robot_{i}/cmd_vel',
+                                     lambda m, i=i: self.on_cmd(i, m), RELIABLE_10)
+        self.clock_pub = self.create_publisher(Clock, '/clock', RELIABLE_10)
+        self.poses_pub = self.create_publisher(TruePoses, '/arena_sim/true_poses', RELIABLE_10)
+        self.create_service(RandomizePose, '/arena_sim/randomize_pose', self.on_randomize)
+        self.create_service(SetActive, '/arena_sim/set_active', self.on_set_active)
+
+        # Preallocated messages (fields are overwritten each step).
+        self.ir_msgs = [IrProximity() for _ in range(n)]
+        self.js_msgs = [JointState() for _ in range(n)]
+        for i in range(n):
+            self.ir_msgs[i].header.frame_id = f'robot_{i}/base_link'
+            self.ir_msgs[i].range_max = float(self.cfg.ir_range)
+            self.js_msgs[i].header.frame_id = f'robot_{i}/base_link'
+            self.js_msgs[i].name = list(WHEEL_JOINTS)
+
+        self.wall0 = time.monotonic()
+        self.log_wall, self.log_step = self.wall0, 0
+        self.sense()            # step 0's readings, computed once (re-publishing sends the same)
+        self.publish_step(force=True)
+        self.step_wall = time.monotonic()
+        self.last_republish = self.step_wall
+
+        if self.mode == 'lockstep':
+            self.get_logger().info(f'lockstep, {n} robots, seed {seed}: waiting for every robot '
+                                   f'to answer step 0 (at most {self.startup_timeout:g} s)')
+            self.create_timer(WATCHDOG_PERIOD, self.on_watchdog)
+        else:
+            self.started = True
+            self.get_logger().info(f'realtime x{rtf:g}, {n} robots, seed {seed}')
+            self.create_timer(dt / rtf, self.on_realtime_tick)
+
+    # ------------------------------------------------------------------ world <-> messages
+    def sense(self):
+        w = self.world
+        self.stamp_ns = w.step_count * self.dt_ns
+        self.stamp = ns_to_time(self.stamp_ns)
+        self.readings = w.ir_readings()
+        self.wheels = w.wheel_speeds()
+        self.poses = w.poses()
+        self.active = w.active
+
+    def publish_step(self, force=False):
+        k = self.world.step_count
+        stamp = self.stamp
+        if force or k % self.clock_every == 0:
+            self.clock_pub.publish(Clock(clock=stamp))
+        if force or k % self.poses_every == 0:
+            m = TruePoses()
+            m.header.stamp = stamp
+            m.header.frame_id = 'arena'
+            m.arena_size = float(self.cfg.arena_size)
+            m.body_radius = float(self.cfg.body_radius)
+            m.ids = array.array('H', range(self.n))
+            m.x = array.array('d', self.poses[:, 0].tobytes())
+            m.y = array.array('d', self.poses[:, 1].tobytes())
+            m.theta = array.array('d', self.poses[:, 2].tobytes())
+            m.active = [bool(a) for a in self.active]
+            self.poses_pub.publish(m)
+        joint = wheel_to_joint_velocity(self.wheels, self.cfg.wheel_radius)
+        prox = self.readings.astype(np.float32)
+        for i in range(self.n):
+            js = self.js_msgs[i]
+            js.header.stamp = stamp
+            js.velocity = array.array('d', joint[i].tobytes())
+            self.js_pubs[i].publish(js)
+            ir = self.ir_msgs[i]
+            ir.header.stamp = stamp
+            ir.proximity = array.array('f', prox[i].tobytes())
+            self.ir_pubs[i].publish(ir)
+
+    def republish_readings(self, which=None):
+        stamp = self.stamp
+        for i in (range(self.n) if which is None else which):
+            self.ir_msgs[i].header.stamp = stamp
+            self.ir_pubs[i].publish(self.ir_msgs[i])
+        self.clock_pub.publish(Clock(clock=stamp))
+
+    def advance(self):
+        if self.done:
+            return
+        cmd = self.cmd.copy()
+        cmd[~self.live] = 0.0
+        self.world.step(cmd)
+        self.sense()
+        self.answered[:] = False
+        self.publish_step()
+        now = time.monotonic()
+        self.step_wall = now
+        k = self.world.step_count
+        if k - self.log_step >= self.log_every:
+            rtf = (k - self.log_step) * self.cfg.control_dt / max(now - self.log_wall, 1e-9)
+            self.get_logger().debug(f'sim time {self.world.time:.3f} s, real-time factor {rtf:.2f}')
+            self.log_wall, self.log_step = now, k
+        if self.max_steps and k >= self.max_steps:
+            self.done = True
+            self.get_logger().info(f'max_steps {self.max_steps} reached at sim time '
+                                   f'{self.world.time:.3f} s; shutting down')
+            rclpy.try_shutdown(context=self.context)
+
+    # ------------------------------------------------------------------ lockstep
+    def waiting_for(self) -> np.ndarray:
+        return self.active & self.live & ~self.answered
+
+    def try_advance(self):
+        """Step as long as nobody active and live is still owed an answer (lockstep)."""
+        if not self.started or self.done:
+            return
+        if not np.any(self.active & self.live):
+            return                                 # nobody to drive the world: pause
+        if not np.any(self.waiting_for()):
+            self.advance()
+
+    def on_cmd(self, i, msg: TwistStamped):
+        ns = time_to_ns(msg.header.stamp)
+        v = (msg.twist.linear.x, msg.twist.angular.z)
+        if not (math.isfinite(v[0]) and math.isfinite(v[1])):
+            self.invalid_commands += 1
+            self.get_logger().warning(f'robot_{i}: non-finite cmd_vel ignored',
+                                      throttle_duration_sec=5.0)
+            return
+        now = time.monotonic()
+        if self.mode == 'realtime':
+            self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
+            self.last_cmd_wall[i] = now
+            if not self.live[i]:
+                self.live[i] = True
+                self.get_logger().info(f'robot_{i} commands again')
+            return
+        if ns == self.stamp_ns:
+            self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
+            self.answered[i] = True
+        elif ns < self.stamp_ns:
+            self.stale_commands += 1
+        else:
+            self.invalid_commands += 1
+            self.get_logger().warning(f'robot_{i}: cmd_vel stamped in the future ignored',
+                                      throttle_duration_sec=5.0)
+            return
+        if not self.live[i]:
+            self.live[i] = True
+            self.get_logger().info(f'robot_{i} answers again; waiting for it again')
+        if not self.started:
+            if np.all(self.answered | ~self.active):
+                self.start('every robot answered')
+            return
+        self.try_advance()
+
+    def start(self, why):
+        self.started = True
+        self.get_logger().info(f'starting lockstep: {why}')
+        self.try_advance()
+
+    def on_watchdog(self):
+        now = time.monotonic()
+        if self.done:
+            return
+        if not self.started:
+            if now - self.wall0 >= self.startup_timeout:
+                missing = np.flatnonzero(self.active & ~self.answered)
+                self.live[missing] = False
+                self.get_logger().warning(
+                    f'startup_timeout: starting without robots {missing.tolist()}')
+                self.start('startup_timeout')
+            elif now - self.last_republish >= REPUBLISH_PERIOD:
+                self.republish_readings()
+                self.last_republish = now
+            return
+        if not np.any(self.active & self.live):
+            if now - self.last_republish >= REPUBLISH_PERIOD:   # paused: remind everyone
+                self.republish_readings()
+                self.last_republish = now
+            return
+        late = self.waiting_for()
+        if np.any(late) and now - self.step_wall >= self.step_timeout:
+            self.live[late] = False
+            self.get_logger().warning(
+                f'robots {np.flatnonzero(late).tolist()} silent for {self.step_timeout:g} s at '
+                f'sim time {self.world.time:.3f} s: treated as stopped, no longer waited for',
+                throttle_duration_sec=5.0)
+            self.last_republish = now
+            self.try_advance()
+
+    # ------------------------------------------------------------------ realtime
+    def on_realtime_tick(self):
+        now = time.monotonic()
+        silent = (now - self.last_cmd_wall > self.step_timeout) & self.live
+        for i in np.flatnonzero(silent):
+            self.get_logger().warning(f'robot_{i}: no cmd_vel for {self.step_timeout:g} s; '
+                                      'treated as stopped')
+        self.live[silent] = False
+        self.advance()
+
+    # ------------------------------------------------------------------ services
+    def _check_id(self, i):
+        return 0 <= int(i) < self.n
+
+    def on_randomize(self, req, res):
+        i = int(req.robot_id)
+        if not self._check_id(i):
+            res.success = False
+            res.message = f'unknown robot_id {i} (robots are 0..{self.n - 1})'
+            return res
+        try:
+            self.world.teleport_random(i)
+        except Exception as e:  # noqa: BLE001 - e.g. arena too crowded
+            res.success = False
+            res.message = f'teleport failed: {e}'
+            return res
+        x, y, th = self.world.poses()[i]
+        self.poses = self.world.poses()
+        res.success, res.message = True, ''
+        res.x, res.y, res.theta = float(x), float(y), float(th)
+        return res
+
+    def on_set_active(self, req, res):
+        ids = [int(i) for i in req.robot_ids]
+        bad = [i for i in ids if not self._check_id(i)]
+        if bad:
+            res.success = False
+            res.message = f'unknown robot_ids {bad} (robots are 0..{self.n - 1}); nothing changed'
+            return res
+        try:
+            for i in ids:
+                self.world.set_active(i, bool(req.active))
+        except Exception as e:  # noqa: BLE001
+            res.success = False
+            res.message = f'set_active failed: {e}'
+            return res
+        self.active = self.world.active
+        self.poses = self.world.poses()
+        res.success, res.message = True, ''
+        if self.mode == 'lockstep':
+            if not self.started and np.all(self.answered | ~self.active):
+                self.start('every active robot answered')
+            else:
+                self.try_advance()
+        return res
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ArenaSim()
+        executor = make_executor()
+        rclpy.spin(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,92 @@
+"""Listens to the swarm channel of a distributed run: evaluation records, particle bests and
+learning status. Builds the per-iteration history (best, mean, diversity) from them."""
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+
+from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
+from dpso_robot.swarm_metrics import diversity
+
+SWARM_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
+                       durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.RELIABLE)
+KIND_NAME = {0: 'new', 1: 'best', 2: 'fixed'}
+
+
+class SwarmMonitor(Node):
+    def __init__(self, robots, swarm_size, phase='learn'):
+        super().__init__('dpso_monitor')
+        self.robots = robots
+        self.swarm_size = swarm_size
+        self.phase = phase
+        self.evaluations = []          # dicts, in arrival order
+        self.bests = {}                # iteration -> {particle: (performance, count, position)}
+        self.positions = {}            # iteration -> {particle: position evaluated as 'new'}
+        self.status = {}               # robot -> LearningStatus
+        self.senders = {}              # robot -> set of robots whose bests it could have heard
+        self.sim_seconds = 0.0
+        self.create_subscription(EvaluationRecord, '/swarm/evaluations', self.on_eval, RELIABLE)
+        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, SWARM_QOS)
+        for r in range(robots):
+            self.create_subscription(LearningStatus, f'/robot_{r}/learning_status',
+                                     self.on_status, 10)
+
+    def reset(self, robots, phase):
+        self.robots, self.phase = robots, phase
+        self.status = {}
+
+    def _stamp(self, h):
+        t = h.stamp.sec + h.stamp.nanosec * 1e-9
+        self.sim_seconds = max(self.sim_seconds, t)
+        return t
+
+    def on_eval(self, m):
+        kind = KIND_NAME.get(m.kind, '?')
+        if kind == 'fixed' and self.phase == 'learn':
+            kind = 'select'
+        rec = dict(phase=self.phase, robot=m.robot_id,
+                   particle=-1 if m.particle_id == 65535 else m.particle_id,
+                   iteration=m.iteration, kind=kind, performance=m.performance,
+                   sim_time=self._stamp(m.header), weights=list(m.weights))
+        self.evaluations.append(rec)
+        if kind == 'new':
+            self.positions.setdefault(m.iteration, {})[m.particle_id] = np.array(m.weights)
+
+    def on_best(self, m):
+        self.bests.setdefault(m.iteration, {})[m.particle_id] = (
+            m.performance, m.evaluations, np.array(m.position))
+
+    def on_status(self, m):
+        self._stamp(m.header)
+        self.status[m.robot_id] = m
+
+    def done_robots(self):
+        return sum(1 for s in self.status.values() if s.phase == LearningStatus.PHASE_DONE)
+
+    def count(self, phase, kind=None):
+        return sum(1 for e in self.evaluations
+                   if e['phase'] == phase and (kind is None or e['kind'] == kind))
+
+    def history(self):
+        """Per complete iteration: best and mean of the personal-best averages, diversity of
+        the particles' positions evaluated in that iteration."""
+        out = []
+        for it in sorted(self.bests):
+            b = self.bests[it]
+            if len(b) < self.swarm_size:
+                continue
+            perf = [v[0] for v in b.values()]
+            pos = self.positions.get(it, {})
+            div = diversity(np.array(list(pos.values()))) if len(pos) == self.swarm_size else None
+            out.append(dict(iteration=it, best=float(max(perf)), mean=float(np.mean(perf)),
+                            diversity=div))
+        return out
+
+    def final_best(self):
+        """(performance, particle, position) of the best personal best of the last iteration."""
+        hist = [it for it in sorted(self.bests) if len(self.bests[it]) >= self.swarm_size]
+        if not hist:
+            return None
+        b = self.bests[hist[-1]]
+        pid = max(b, key=lambda k: (b[k][0], -k))
+        return b[pid][0], pid, b[pid][2]

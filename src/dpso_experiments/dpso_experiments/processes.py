@@ -1,0 +1,77 @@
+"""Child processes of a distributed run: each in its own process group, each with its own log,
+all ended on stop (SIGINT, then SIGKILL to the whole group)."""
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list
+    log_path: str
+    proc: subprocess.Popen = None
+    restarts: int = 0
+
+
+class ProcessGroup:
+    def __init__(self, env, log_dir):
+        self.env = env
+        self.log_dir = log_dir
+        self.children = {}
+        os.makedirs(log_dir, exist_ok=True)
+
+    def start(self, name, argv):
+        child = self.children.get(name) or Child(name, list(argv),
+                                                 os.path.join(self.log_dir, name + '.log'))
+        log = open(child.log_path, 'a')
+        child.proc = subprocess.Popen(child.argv, env=self.env, stdout=log,
+                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                      start_new_session=True)
+        log.close()
+        self.children[name] = child
+        return child
+
+    def restart(self, name):
+        child = self.children[name]
+        child.restarts += 1
+        return self.start(name, child.argv)
+
+    def exited(self):
+        """Children that have ended: [(name, return code)]."""
+        return [(c.name, c.proc.returncode) for c in self.children.values()
+                if c.proc is not None and c.proc.poll() is not None]
+
+    def kill(self, name, sig=signal.SIGKILL):
+        c = self.children[name]
+        if c.proc is not None and c.proc.poll() is None:
+            try:
+                os.killpg(c.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, names=None, grace=5.0):
+        names = list(self.children) if names is None else list(names)
+        for n in names:
+            self.kill(n, signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for n in names:
+            p = self.children[n].proc
+            try:
+                p.wait(timeout=max(0.05, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        for n in names:
+            c = self.children[n]
+            try:
+                os.killpg(c.proc.pid, signal.SIGKILL)   # stragglers of the group too
+            except (ProcessLookupError, PermissionError):
+                pass
+            try:
+                c.proc.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                pass
+        for n in names:
+            del self.children[n]

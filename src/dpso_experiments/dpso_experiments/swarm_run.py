@@ -1,0 +1,219 @@
+"""The phases of a distributed run: learning, then the end protocol (Sec. 3.1): selection of
+the best candidate (5 runs each), 40 runs of it alone, 40 runs with the whole team running it."""
+import csv
+import json
+import os
+import signal
+import time
+
+import numpy as np
+import rclpy
+from ament_index_python.packages import get_package_prefix
+from tqdm import tqdm
+
+from .monitor import SwarmMonitor
+from .plots import plot_history
+from .processes import ProcessGroup
+
+
+def executable(pkg, exe):
+    return os.path.join(get_package_prefix(pkg), 'lib', pkg, exe)
+
+
+def ros_args(params):
+    out = ['--ros-args']
+    for k, v in params.items():
+        if isinstance(v, bool):
+            v = 'true' if v else 'false'
+        elif isinstance(v, (list, tuple)):
+            v = '[' + ','.join(repr(float(x)) for x in v) + ']'
+        out += ['-p', f'{k}:={v}']
+    return out
+
+
+class ChildFailed(Exception):
+    pass
+
+
+class SwarmRun:
+    def __init__(self, opts, env):
+        self.o = opts
+        self.out = os.path.abspath(opts.out)
+        os.makedirs(self.out, exist_ok=True)
+        self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'))
+        self.state_dir = os.path.join(self.out, 'state')
+        self.interrupted = False
+        self.wall0 = time.monotonic()
+
+    # --- children ------------------------------------------------------------------
+    def start_sim(self, robots, seed):
+        o = self.o
+        self.procs.start('arena_sim', [executable('arena_sim', 'arena_sim')] + ros_args(dict(
+            robots=robots, seed=seed, mode=o.mode, realtime_factor=o.realtime_factor,
+            step_timeout=o.step_timeout)))
+
+    def start_relpos(self, robots, seed):
+        o = self.o
+        self.procs.start('relpos_emulator', [executable('relpos_emulator', 'relpos_emulator')]
+                         + ros_args(dict(robots=robots, seed=seed, occlusion=o.occlusion,
+                                         max_range=o.relpos_max_range, use_sim_time=True)))
+
+    def start_robot(self, r, robots, **extra):
+        o = self.o
+        params = dict(robot_id=r, robots=robots, swarm_size=o.particles,
+                      iterations=o.iterations, eval_seconds=o.eval_seconds,
+                      shuffle_seconds=o.shuffle_seconds, shuffle=o.shuffle,
+                      neighborhood=o.neighborhood, radius=o.radius, seed=o.seed,
+                      final_repeats=0 if o.skip_final else o.final_select_repeats,
+                      use_sim_time=True)
+        params.update(extra)
+        self.procs.start(f'robot_{r}', [executable('dpso_robot', 'robot')] + ros_args(params)
+                         + ['-r', f'__ns:=/robot_{r}'])
+        if o.stagger:
+            time.sleep(o.stagger)
+
+    # --- waiting ----------------------------------------------------------------------
+    def wait(self, done, progress, robot_names):
+        """Spin the monitor until done(); handle children that exit."""
+        deadline = self.wall0 + self.o.timeout
+        while not done():
+            self.executor.spin_once(timeout_sec=0.1)
+            progress()
+            if self.interrupted:
+                raise KeyboardInterrupt
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'run exceeded --timeout {self.o.timeout:g} s')
+            for name, rc in self.procs.exited():
+                if name in robot_names and self.o.on_child_exit == 'restart':
+                    tqdm.write(f'{name} exited with code {rc}: restarting it from its checkpoint')
+                    self.procs.restart(name)
+                else:
+                    raise ChildFailed(f'{name} exited with code {rc} '
+                                      f'(log: {self.procs.children[name].log_path})')
+
+    # --- phases ----------------------------------------------------------------------
+    def learn(self):
+        o = self.o
+        k = o.particles // o.robots
+        final = 0 if o.skip_final else o.final_select_repeats
+        total = o.robots * (k * (1 + 2 * o.iterations) + k * final)
+        self.start_sim(o.robots, o.seed)
+        self.start_relpos(o.robots, o.seed)
+        for r in range(o.robots):
+            self.start_robot(r, o.robots, state_dir=self.state_dir)
+        m = self.monitor
+        bar = tqdm(total=total, desc='learning', unit='eval', dynamic_ncols=True)
+
+        def progress():
+            bar.n = m.count('learn')
+            hist = m.history()
+            if hist:
+                h = hist[-1]
+                bar.set_postfix_str(f"iteration {h['iteration']}/{o.iterations} "
+                                    f"best {h['best']:.3f} mean {h['mean']:.3f} "
+                                    f"sim {m.sim_seconds:.0f}s", refresh=False)
+            bar.refresh()
+        names = {f'robot_{r}' for r in range(o.robots)}
+        self.wait(lambda: m.done_robots() >= o.robots and m.count('learn') >= total,
+                  progress, names)
+        bar.close()
+        self.procs.stop()
+
+    def test_fixed(self, weights, robots, label, seed):
+        o = self.o
+        self.monitor.reset(robots, label)
+        self.start_sim(robots, seed)
+        for r in range(robots):
+            self.start_robot(r, robots, mode='test', test_weights=list(weights),
+                             test_repeats=o.final_test_repeats)
+        total = robots * o.final_test_repeats
+        bar = tqdm(total=total, desc=label, unit='eval', dynamic_ncols=True)
+
+        def progress():
+            bar.n = self.monitor.count(label)
+            bar.refresh()
+        self.wait(lambda: self.monitor.count(label) >= total, progress,
+                  {f'robot_{r}' for r in range(robots)})
+        bar.close()
+        self.procs.stop()
+        ev = [e for e in self.monitor.evaluations if e['phase'] == label]
+        # run j of the team = mean over robots of their j-th evaluation
+        per_robot = {}
+        for e in ev:
+            per_robot.setdefault(e['robot'], []).append(e['performance'])
+        runs = np.mean([v[:o.final_test_repeats] for v in per_robot.values()], axis=0)
+        return dict(mean=float(np.mean(runs)), sem=float(np.std(runs, ddof=1) / np.sqrt(len(runs)))
+                    if len(runs) > 1 else 0.0, runs=[float(x) for x in runs])
+
+    def final_protocol(self):
+        sel = [e for e in self.monitor.evaluations if e['kind'] == 'select']
+        means, weights = {}, {}
+        for e in sel:
+            means.setdefault(e['particle'], []).append(e['performance'])
+            weights[e['particle']] = e['weights']
+        avg = {p: float(np.mean(v)) for p, v in means.items()}
+        best = max(avg, key=lambda p: (avg[p], -p))
+        w = weights[best]
+        alone = self.test_fixed(w, 1, 'alone', self.o.seed + 1)
+        team = self.test_fixed(w, self.o.robots, 'team', self.o.seed + 2)
+        return dict(selected_particle=int(best), selection_means={str(p): v for p, v in
+                                                                   sorted(avg.items())},
+                    best_weights=[float(x) for x in w], alone=alone, team=team)
+
+    # --- the whole run -------------------------------------------------------------------
+    def execute(self):
+        prev = signal.signal(signal.SIGINT, self._on_sigint)
+        signal.signal(signal.SIGTERM, self._on_sigint)
+        rclpy.init()
+        self.monitor = SwarmMonitor(self.o.robots, self.o.particles)
+        self.executor = rclpy.executors.SingleThreadedExecutor()
+        self.executor.add_node(self.monitor)
+        code, status, final = 0, 'completed', None
+        try:
+            self.learn()
+            if not self.o.skip_final:
+                final = self.final_protocol()
+        except KeyboardInterrupt:
+            code, status = 130, 'interrupted'
+        except ChildFailed as e:
+            code, status = 3, f'child failed: {e}'
+        except TimeoutError as e:
+            code, status = 4, str(e)
+        finally:
+            self.procs.stop()
+            self.write_outputs(status, final)
+            self.monitor.destroy_node()
+            rclpy.try_shutdown()
+            signal.signal(signal.SIGINT, prev)
+        print(f'run {status}; results in {self.out}', flush=True)
+        return code
+
+    def _on_sigint(self, *_):
+        self.interrupted = True
+
+    def write_outputs(self, status, final):
+        m, o = self.monitor, self.o
+        hist = m.history()
+        fb = m.final_best()
+        summary = dict(
+            status=status, config=vars(o),
+            iterations_completed=max((h['iteration'] for h in hist), default=-1),
+            best_performance=None if fb is None else float(fb[0]),
+            best_particle=None if fb is None else int(fb[1]),
+            best_weights=None if fb is None else [float(x) for x in fb[2]],
+            sim_seconds=float(m.sim_seconds), wall_seconds=time.monotonic() - self.wall0,
+            history=hist, final=final,
+            evaluations=len(m.evaluations))
+        if final is not None:
+            summary['best_weights'] = final['best_weights']
+        with open(os.path.join(self.out, 'summary.json'), 'w') as f:
+            json.dump(summary, f, indent=1)
+        with open(os.path.join(self.out, 'evaluations.csv'), 'w', newline='') as f:
+            w = csv.writer(f)
+            w.writerow(['phase', 'robot', 'particle', 'iteration', 'kind', 'performance',
+                        'sim_time'])
+            for e in m.evaluations:
+                w.writerow([e['phase'], e['robot'], e['particle'], e['iteration'], e['kind'],
+                            repr(e['performance']), f"{e['sim_time']:.3f}"])
+        if hist:
+            plot_history(hist, self.out, title=f'{o.robots} robots, {o.neighborhood}')

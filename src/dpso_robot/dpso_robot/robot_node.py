@@ -1,0 +1,306 @@
+"""The robot node: one robot of the distributed PSO swarm, one OS process.
+
+Thin glue around the pure modules: readings in -> SwarmStepper (n = 1) -> wheel command out;
+agent events -> particle bests broadcast, evaluation records, checkpoints. It talks only to a
+driver's topics (ir_proximity, joint_states, cmd_vel, relative_positions) and to the swarm
+channel, so the simulator and real Khepera III drivers are interchangeable (docs/DRIVER.md).
+"""
+import csv
+import os
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import TwistStamped
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import (QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy,
+                       qos_profile_sensor_data)
+from sensor_msgs.msg import JointState
+
+from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, ParticleBest,
+                                 RelativePositions)
+from dpso_interfaces.srv import RandomizePose
+
+from . import diff_drive, seeds, validation
+from .agent import Agent, AgentConfig, FixedSchedule
+from .learner import BestRecord, RobotLearner, assign_particles
+from .pso import PsoParams
+from .state import load_latest_good, save_state
+from .stepper import SwarmStepper
+
+SWARM_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
+                       durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.RELIABLE)
+KIND_CODE = {'new': 0, 'best': 1, 'select': 2, 'fixed': 2}
+PHASE = {'evaluate': LearningStatus.PHASE_EVALUATING, 'shuffle': LearningStatus.PHASE_SHUFFLING,
+         'done': LearningStatus.PHASE_DONE}
+NO_PARTICLE = 65535
+
+
+class RobotNode(Node):
+    PARAMS = {
+        'robot_id': (0, 'this robot [index, 0-based]'),
+        'robots': (10, 'robots in the team'),
+        'swarm_size': (10, 'PSO particles in the swarm (Table 1)'),
+        'iterations': (50, 'PSO iterations after the initial evaluation'),
+        'eval_seconds': (30.0, 'length of one evaluation [s]'),
+        'shuffle_seconds': (3.0, 'shuffle between evaluations [s]'),
+        'shuffle': ('reposition', "'random_walk' (real robots) or 'reposition' (simulator)"),
+        'neighborhood': ('lbest', "'lbest', 'model_a' or 'model_b'"),
+        'radius': (1.2, 'Model B communication radius [m]'),
+        'final_repeats': (5, 'final selection: evaluations per candidate (0 = skip)'),
+        'seed': (0, 'run seed; streams derived in dpso_robot.seeds'),
+        'control_dt': (0.064, 'expected interval of the IR readings [s]'),
+        'max_speed': (0.25, 'wheel speed cap [m/s]'),
+        'axle_length': (diff_drive.AXLE_LENGTH, 'wheel separation [m]'),
+        'wheel_radius': (diff_drive.WHEEL_RADIUS, 'wheel radius [m]'),
+        'state_dir': ('', 'directory for checkpoints and the evaluation log ("" = none)'),
+        'mode': ('learn', "'learn' (PSO) or 'test' (evaluate test_weights repeatedly)"),
+        'test_weights': ([0.0] * 24, "the 24 weights evaluated in 'test' mode"),
+        'test_repeats': (40, "evaluations in 'test' mode"),
+        'status_every': (16, 'publish learning_status every N readings'),
+    }
+
+    def __init__(self):
+        super().__init__('dpso_robot')
+        for name, (default, desc) in self.PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc))
+        p = {n: self.get_parameter(n).value for n in self.PARAMS}
+        self.p = p
+        self.rid = int(p['robot_id'])
+        self.assignment = assign_particles(int(p['robots']), int(p['swarm_size']))
+        self.owner_of = {pid: r for r, pids in enumerate(self.assignment) for pid in pids}
+        self.rejected = {}
+        self._rejection_log_count = 0
+        self.neighbours = []
+        self._ckpt = None
+        cfg = AgentConfig(iterations=int(p['iterations']), eval_seconds=float(p['eval_seconds']),
+                          shuffle_seconds=float(p['shuffle_seconds']), shuffle=p['shuffle'],
+                          final_repeats=int(p['final_repeats']), max_speed=float(p['max_speed']))
+        self.cfg = cfg
+        if p['mode'] == 'test':
+            self.schedule = FixedSchedule(np.array(p['test_weights'], dtype=float),
+                                          int(p['test_repeats']), cfg,
+                                          seeds.shuffle_rng(p['seed'], self.rid))
+            self.learner = None
+        else:
+            self.schedule = self._make_agent(cfg)
+            self.learner = self.schedule.learner
+        self.stepper = SwarmStepper([self.schedule], float(p['control_dt']), cfg.max_speed)
+        self._open_logs()
+
+        ns = self.get_namespace().rstrip('/')
+        self.frame = (ns.lstrip('/') or f'robot_{self.rid}') + '/base_link'
+        self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', 10)
+        self.status_pub = self.create_publisher(LearningStatus, 'learning_status', 10)
+        self.best_pub = self.create_publisher(ParticleBest, '/swarm/particle_best', SWARM_QOS)
+        self.eval_pub = self.create_publisher(EvaluationRecord, '/swarm/evaluations', RELIABLE)
+        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, SWARM_QOS)
+        self.create_subscription(IrProximity, 'ir_proximity', self.on_ir,
+                                 qos_profile_sensor_data)
+        self.create_subscription(JointState, 'joint_states', self.on_joints,
+                                 qos_profile_sensor_data)
+        self.create_subscription(RelativePositions, 'relative_positions', self.on_relpos,
+                                 qos_profile_sensor_data)
+        self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose')
+        self.wheels = None
+        self.last_stamp = None
+        self.last_cmd = (0.0, 0.0)
+        self.readings = 0
+        self.get_logger().info(
+            f'robot {self.rid}: mode={p["mode"]} particles={self.assignment[self.rid]} '
+            f'neighbourhood={p["neighborhood"]} iteration={getattr(self.learner, "iteration", 0)}')
+
+    # --- set-up ---------------------------------------------------------------
+    def _make_agent(self, cfg):
+        p = self.p
+        params = PsoParams(swarm_size=int(p['swarm_size']))
+        agent = Agent(RobotLearner(self.rid, self.assignment[self.rid], params, p['neighborhood'],
+                                   float(p['radius']), seeds.learner_rng(p['seed'], self.rid)),
+                      cfg, seeds.shuffle_rng(p['seed'], self.rid))
+        if p['state_dir']:
+            self._ckpt = os.path.join(p['state_dir'], f'robot_{self.rid}.json')
+            state, problems = load_latest_good(self._ckpt)
+            for msg in problems:
+                if 'missing' not in msg:
+                    self.get_logger().error(f'checkpoint: {msg}')
+            if state is not None:
+                agent.learner = RobotLearner.from_dict(state['learner'],
+                                                       seeds.learner_rng(p['seed'], self.rid))
+                agent.restore(state)
+                self.get_logger().info(f'resumed from checkpoint at iteration '
+                                       f'{agent.learner.iteration} ({agent.stage})')
+        return agent
+
+    def _open_logs(self):
+        self.csv = None
+        if self.p['state_dir']:
+            os.makedirs(self.p['state_dir'], exist_ok=True)
+            path = os.path.join(self.p['state_dir'], f'evaluations_robot_{self.rid}.csv')
+            new = not os.path.exists(path)
+            self.csv_file = open(path, 'a', newline='')
+            self.csv = csv.writer(self.csv_file)
+            if new:
+                self.csv.writerow(['robot', 'mode', 'iteration', 'particle', 'kind', 'performance'])
+
+    # --- inputs ----------------------------------------------------------------
+    def _reject(self, reason):
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        self._rejection_log_count += 1
+        self.get_logger().warn(f'rejected input ({reason}); counts so far: {self.rejected}',
+                               throttle_duration_sec=5.0)
+
+    def on_joints(self, msg):
+        bad = validation.check_wheels(msg.name, msg.velocity)
+        if bad:
+            return self._reject(bad)
+        r = float(self.p['wheel_radius'])
+        self.wheels = np.array([diff_drive.joint_to_wheel_velocity(v, r) for v in msg.velocity])
+
+    def on_relpos(self, msg):
+        bad = validation.check_relative_positions(msg.ids, msg.ranges, msg.bearings,
+                                                  int(self.p['robots']))
+        if bad:
+            return self._reject(bad)
+        if self.learner is not None:
+            self.schedule.set_ranges({int(i): float(r) for i, r in zip(msg.ids, msg.ranges)})
+
+    def on_best(self, msg):
+        if self.learner is None or msg.robot_id == self.rid:
+            return
+        bad = validation.check_particle_best(
+            msg.robot_id, msg.particle_id, msg.iteration, msg.position, msg.performance,
+            msg.evaluations, self.owner_of, self.learner.iteration, int(self.p['swarm_size']))
+        if bad:
+            return self._reject(bad)
+        self.learner.receive(BestRecord(msg.particle_id, msg.robot_id, msg.iteration,
+                                        np.array(msg.position, dtype=float), msg.performance,
+                                        msg.evaluations))
+
+    def on_ir(self, msg):
+        bad = validation.check_ir(msg.proximity)
+        if bad:
+            return self._reject(bad)
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self.last_stamp is not None:
+            if stamp == self.last_stamp:            # the driver repeated a reading: answer again
+                return self._publish_cmd(msg.header.stamp, self.last_cmd)
+            if stamp < self.last_stamp:
+                return self._reject('ir_old_stamp')
+            gap = (stamp - self.last_stamp) * 1e-9
+            if gap > 2.5 * float(self.p['control_dt']):
+                self.get_logger().warn(f'sensor data missing for {gap:.2f} s: the evaluation in '
+                                       'progress is discarded and restarted')
+                self.stepper.restart_segment(0)
+        self.last_stamp = stamp
+        wheels = self.wheels if self.wheels is not None else np.zeros(2)
+        cmd, events, repositions = self.stepper.on_readings(
+            np.array(msg.proximity, dtype=float)[None], wheels[None])
+        self.readings += 1
+        for _, ev in events:
+            self._handle(ev, msg.header.stamp)
+        self.last_cmd = (float(cmd[0, 0]), float(cmd[0, 1]))
+        if repositions and self.reposition.service_is_ready():
+            # answer this step only once the simulator has moved us, so the run is repeatable
+            req = RandomizePose.Request(robot_id=self.rid)
+            fut = self.reposition.call_async(req)
+            fut.add_done_callback(lambda _f, s=msg.header.stamp: self._publish_cmd(s, self.last_cmd))
+        else:
+            self._publish_cmd(msg.header.stamp, self.last_cmd)
+        if events or self.readings % int(self.p['status_every']) == 0:
+            self._publish_status(msg.header.stamp)
+
+    # --- outputs ----------------------------------------------------------------
+    def _publish_cmd(self, stamp, wheels):
+        m = TwistStamped()
+        m.header.stamp = stamp
+        m.header.frame_id = self.frame
+        lin, ang = diff_drive.wheels_to_twist(wheels[0], wheels[1], float(self.p['axle_length']))
+        m.twist.linear.x = float(lin)
+        m.twist.angular.z = float(ang)
+        self.cmd_pub.publish(m)
+
+    def _handle(self, ev, stamp):
+        if ev.kind == 'broadcast':
+            for r in ev.data['records']:
+                self.best_pub.publish(self._best_msg(r, stamp))
+        elif ev.kind == 'evaluated':
+            d = ev.data
+            m = EvaluationRecord(robot_id=self.rid, iteration=int(d['iteration']),
+                                 kind=KIND_CODE[d['kind']], performance=float(d['score']),
+                                 duration=float(self.cfg.eval_seconds),
+                                 steps=int(self.stepper.length[0]),
+                                 weights=[float(w) for w in d['weights']])
+            m.particle_id = NO_PARTICLE if d['particle_id'] < 0 else int(d['particle_id'])
+            m.header.stamp = stamp
+            self.eval_pub.publish(m)
+            if self.csv is not None:
+                self.csv.writerow([self.rid, self.p['mode'], d['iteration'], d['particle_id'],
+                                   d['kind'], repr(float(d['score']))])
+                self.csv_file.flush()
+        elif ev.kind == 'moved':
+            self.neighbours = sorted({n for ids in ev.data['neighbourhoods'].values() for n in ids})
+        elif ev.kind == 'checkpoint' and self._ckpt:
+            save_state(self._ckpt, self.schedule.to_dict())
+        elif ev.kind == 'selected':
+            self.get_logger().info(f'final selection means: {ev.data["means"]}')
+
+    def _best_msg(self, r, stamp):
+        m = ParticleBest(robot_id=self.rid, particle_id=int(r.particle_id),
+                         iteration=int(r.iteration), position=[float(x) for x in r.position],
+                         performance=float(r.performance), evaluations=int(r.count))
+        m.header.stamp = stamp
+        return m
+
+    def _publish_status(self, stamp):
+        seg = self.stepper.segments[0]
+        m = LearningStatus(robot_id=self.rid, iterations_total=int(self.p['iterations']))
+        m.header.stamp = stamp
+        m.phase = PHASE[seg.kind]
+        if seg.kind == 'shuffle' and seg.exchange:
+            m.phase = LearningStatus.PHASE_EXCHANGING
+        if seg.kind == 'evaluate' and seg.eval_kind in ('select', 'fixed'):
+            m.phase = (LearningStatus.PHASE_SELECTING if seg.eval_kind == 'select'
+                       else LearningStatus.PHASE_TESTING)
+        m.particle_id = NO_PARTICLE if seg.particle_id < 0 else int(seg.particle_id)
+        m.evaluation_kind = KIND_CODE.get(seg.eval_kind, 2)
+        m.elapsed = float(self.stepper.count[0] * float(self.p['control_dt']))
+        m.current_performance = self.stepper.current_performance(0)
+        if self.learner is not None:
+            m.iteration = int(self.learner.iteration)
+            best = self.learner.best_record()
+            if best is not None:
+                m.best_performance = float(best.performance)
+                m.best_evaluations = int(best.count)
+        m.neighbours = [int(n) for n in self.neighbours]
+        m.rejected_messages = int(sum(self.rejected.values()))
+        self.status_pub.publish(m)
+
+
+def make_executor():
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except ImportError:  # pragma: no cover - older rclpy
+        return rclpy.executors.SingleThreadedExecutor()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RobotNode()
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

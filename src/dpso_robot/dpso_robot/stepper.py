@@ -1,0 +1,98 @@
+"""Per-control-step work of n robots: controller, performance scoring, segment timing.
+
+The robot node runs one of these with n = 1 on its own readings; the headless runner runs
+one with n = team size on the simulated world. Same code, same numbers.
+
+Protocol, for each reading k a robot receives (IR and measured wheel speeds of step k):
+  1. the reading is added to the robot's performance sums;
+  2. a segment that started at reading s ends at reading s + K (K = segment_steps): an
+     evaluation is scored on readings s+1 .. s+K, i.e. on the K readings that follow its K
+     commands; the agent then gives the next segment, which starts at this same reading;
+  3. the command for this reading is computed (controller, constant shuffle speeds, or 0).
+"""
+import numpy as np
+
+from .agent import segment_steps
+from .controller import NUM_SENSORS, NUM_WEIGHTS, ControllerBank
+from .performance import PerformanceAccumulator
+
+
+class SwarmStepper:
+    def __init__(self, schedules, dt, max_speed):
+        """schedules: one Agent or FixedSchedule per robot (anything with start()/finish())."""
+        self.schedules = list(schedules)
+        self.n = len(self.schedules)
+        self.dt = float(dt)
+        self.bank = ControllerBank(np.zeros((self.n, NUM_WEIGHTS)), max_speed)
+        self.acc = PerformanceAccumulator(self.n, max_speed)
+        self.segments = [None] * self.n
+        self.count = np.zeros(self.n, dtype=np.int64)     # readings since segment start
+        self.length = np.zeros(self.n, dtype=np.int64)    # readings a segment lasts
+        self._is_eval = np.zeros((self.n, 1), dtype=bool)   # evaluate: controller command
+        self._fixed_cmd = np.zeros((self.n, 2))             # shuffle speeds, or 0 (done)
+        self._left = 0            # readings until the next segment end (min over robots)
+        self._started = False
+
+    def _begin(self, i, seg):
+        self.segments[i] = seg
+        self.count[i] = 0
+        self.length[i] = segment_steps(seg.duration, self.dt) if seg.kind != 'done' else 0
+        self.acc.reset(i)
+        self._is_eval[i, 0] = seg.kind == 'evaluate'
+        self._fixed_cmd[i] = seg.wheel_speeds if seg.kind == 'shuffle' else (0.0, 0.0)
+        if seg.kind == 'evaluate':
+            self.bank.set_weights(i, seg.weights)
+            self.bank.reset(i)
+
+    def _update_left(self):
+        live = self.length > 0
+        self._left = int((self.length[live] - self.count[live]).min()) if live.any() else 1 << 62
+
+    def restart_segment(self, i):
+        """Discard robot i's segment in progress (e.g. sensor data went missing) and redo it."""
+        if self.segments[i] is not None:
+            self._begin(i, self.segments[i])
+            self._update_left()
+
+    def on_readings(self, ir, wheels):
+        """One reading per robot: ir (n, 9) in [0, 1], measured wheel speeds (n, 2) [m/s].
+
+        Returns (commands (n, 2) [m/s], events [(robot index, Event)], repositions [robot
+        index]: robots whose new shuffle asks for a random reposition before the next step)."""
+        ir = np.asarray(ir, dtype=float).reshape(self.n, NUM_SENSORS)
+        events, repositions = [], []
+        if not self._started:
+            self._started = True
+            for i, s in enumerate(self.schedules):
+                seg, ev = s.start()
+                events += [(i, e) for e in ev]
+                self._begin(i, seg)
+                if seg.kind == 'shuffle' and seg.reposition:
+                    repositions.append(i)
+            self._update_left()
+        else:
+            self.acc.add(wheels, ir)
+            self.count += 1
+            self._left -= 1
+            ending = () if self._left > 0 else \
+                np.flatnonzero((self.count >= self.length) & (self.length > 0))
+            for i in ending:
+                seg = self.segments[i]
+                score = float(self.acc.performance()[i]) if seg.kind == 'evaluate' else None
+                nxt, ev = self.schedules[i].finish(score)
+                events += [(int(i), e) for e in ev]
+                self._begin(i, nxt)
+                if nxt.kind == 'shuffle' and nxt.reposition:
+                    repositions.append(int(i))
+            if len(ending):
+                self._update_left()
+        v = self.bank.step(ir)
+        # controller output while evaluating, constant shuffle speeds, or 0 when done (a new array)
+        cmd = np.where(self._is_eval, v, self._fixed_cmd)
+        return cmd, events, repositions
+
+    def done(self):
+        return all(s is not None and s.kind == 'done' for s in self.segments)
+
+    def current_performance(self, i):
+        return float(self.acc.performance()[i]) if self.segments[i].kind == 'evaluate' else 0.0

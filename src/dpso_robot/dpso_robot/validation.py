@@ -1,0 +1,68 @@
+"""Checks on everything a robot node reads. Each returns None when the input is acceptable,
+else a short reason (the key it is counted under). Pure functions, no ROS.
+
+The rule that bounds what a lying robot can do: a robot may only speak for the particles it
+manages (the particle-to-robot assignment is fixed at start, Sec. 3.1), with a finite position
+of the right length, a performance in [0, 1], an evaluation count that its iteration allows, and
+an iteration within a window of the receiver's own. So a liar can at worst replace its own
+particles' bests with a claimed performance <= 1; it cannot speak for other robots' particles,
+and honest robots still re-evaluate and average their own personal bests every iteration.
+"""
+import math
+
+import numpy as np
+
+NUM_WEIGHTS = 24
+NUM_SENSORS = 9
+ITERATION_WINDOW = 5   # a best more than this many iterations away from ours is rejected
+
+
+def check_particle_best(robot_id, particle_id, iteration, position, performance, evaluations,
+                        owner_of, my_iteration, swarm_size):
+    """owner_of: {particle id: robot id that manages it}."""
+    if not 0 <= particle_id < swarm_size:
+        return 'unknown_particle'
+    if owner_of.get(particle_id) != robot_id:
+        return 'not_owner'
+    if len(position) != NUM_WEIGHTS:
+        return 'bad_length'
+    if not np.all(np.isfinite(np.asarray(position, dtype=float))):
+        return 'non_finite_position'
+    if not (math.isfinite(performance) and 0.0 <= performance <= 1.0):
+        return 'performance_out_of_range'
+    # a best formed at iteration k averages at most k + 1 evaluations (one per iteration)
+    if evaluations < 1 or evaluations > iteration + 1:
+        return 'bad_evaluation_count'
+    if abs(int(iteration) - int(my_iteration)) > ITERATION_WINDOW:
+        return 'iteration_out_of_window'
+    return None
+
+
+def check_ir(proximity):
+    if len(proximity) != NUM_SENSORS:
+        return 'ir_bad_length'
+    a = np.asarray(proximity, dtype=float)
+    if not np.all(np.isfinite(a)):
+        return 'ir_non_finite'
+    if np.any(a < 0.0) or np.any(a > 1.0):
+        return 'ir_out_of_range'
+    return None
+
+
+def check_wheels(names, velocities):
+    if len(velocities) != 2:
+        return 'wheels_bad_length'
+    if not all(math.isfinite(v) for v in velocities):
+        return 'wheels_non_finite'
+    return None
+
+
+def check_relative_positions(ids, ranges, bearings, robots):
+    if not (len(ids) == len(ranges) == len(bearings)):
+        return 'relpos_length_mismatch'
+    for i, r, b in zip(ids, ranges, bearings):
+        if not 0 <= i < robots:
+            return 'relpos_unknown_robot'
+        if not (math.isfinite(r) and r >= 0.0) or not math.isfinite(b):
+            return 'relpos_bad_value'
+    return None

@@ -1,0 +1,156 @@
+"""ROS 2 front end of the emulated relative-positioning board (``model.py`` does the maths).
+
+Subscribes ``/arena_sim/true_poses`` (dpso_interfaces/TruePoses, reliable keep last 10, as the
+simulator publishes it) and, at ``rate`` Hz of SIM time, runs one measurement round
+(:func:`relpos_emulator.model.measure`) and publishes, for each robot ``i``,
+``robot_<i>/relative_positions`` (dpso_interfaces/RelativePositions, sensor-data QoS), stamped
+with the poses' stamp.
+
+Timing: rounds are due at sim times ``k / rate``; the first poses message whose stamp reaches or
+passes a due time is measured (one round, even if several were due, e.g. when poses_every is large).
+So in lockstep the board runs at exactly ``rate`` Hz of sim time whatever the wall speed.  A stamp
+earlier than the last measured one (simulator restarted) restarts the schedule.
+
+Malformed poses (array lengths that differ, non-finite values, duplicate ids) are rejected with a
+throttled warning and counted; they never stop the node.
+"""
+from __future__ import annotations
+
+import array
+import math
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from dpso_interfaces.msg import RelativePositions, TruePoses
+
+from .model import RelPosConfig, measure
+
+RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+
+
+def make_executor():
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except Exception:  # noqa: BLE001
+        return SingleThreadedExecutor()
+
+
+def _fdesc(text, lo, hi):
+    return ParameterDescriptor(description=text, floating_point_range=[
+        FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)])
+
+
+def validate_poses(msg: TruePoses):
+    """(ids, poses (n, 3), active) from a TruePoses message; ValueError when malformed."""
+    n = len(msg.ids)
+    lens = {'x': len(msg.x), 'y': len(msg.y), 'theta': len(msg.theta), 'active': len(msg.active)}
+    if any(v != n for v in lens.values()):
+        raise ValueError(f'array lengths differ: ids {n}, ' +
+                         ', '.join(f'{k} {v}' for k, v in lens.items()))
+    ids = np.asarray(msg.ids, dtype=int)
+    if len(set(ids.tolist())) != n:
+        raise ValueError('duplicate ids')
+    poses = np.column_stack([np.asarray(msg.x, dtype=float), np.asarray(msg.y, dtype=float),
+                             np.asarray(msg.theta, dtype=float)]).reshape(n, 3)
+    if not np.all(np.isfinite(poses)):
+        raise ValueError('non-finite pose values')
+    return ids, poses, np.asarray(msg.active, dtype=bool).reshape(n)
+
+
+class RelPosEmulator(Node):
+
+    def __init__(self):
+        super().__init__('relpos_emulator')
+        p = self.declare_parameter
+        self.n = p('robots', 10, ParameterDescriptor(
+            description='robots served: robot_0 .. robot_<n-1>',
+            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)])).value
+        seed = p('seed', 0, ParameterDescriptor(
+            description='seed of the measurement noise generator')).value
+        max_range = p('max_range', 5.0, _fdesc('detection limit [m]', 0.0, 1000.0)).value
+        range_noise = p('range_noise', 0.10, _fdesc(
+            'std dev of the range error as a fraction of the range', 0.0, 10.0)).value
+        bearing_deg = p('bearing_noise_deg', 3.0, _fdesc(
+            'std dev of the bearing error [deg]', 0.0, 180.0)).value
+        occlusion = p('occlusion', True, ParameterDescriptor(
+            description='third robots block the line of sight')).value
+        self.rate = p('rate', 15.0, _fdesc('measurement rounds per second of sim time',
+                                           0.001, 1000.0)).value
+        body_radius = p('body_radius', 0.06, _fdesc('body radius used for occlusion [m]',
+                                                    0.0, 10.0)).value
+        self.cfg = RelPosConfig(max_range=max_range, range_noise=range_noise,
+                                bearing_noise=math.radians(bearing_deg), occlusion=occlusion,
+                                body_radius=body_radius)
+        self.rng = np.random.default_rng(seed)
+        self.period_ns = 1e9 / self.rate
+        self.last_round = None          # index k of the last round measured (due at k / rate)
+        self.last_stamp_ns = None
+        self.rejected = 0
+        self.rounds = 0
+        self.pubs = [self.create_publisher(RelativePositions, f'robot_{i}/relative_positions',
+                                           qos_profile_sensor_data) for i in range(self.n)]
+        self.frames = [f'robot_{i}/base_link' for i in range(self.n)]
+        self.create_subscription(TruePoses, '/arena_sim/true_poses', self.on_poses, RELIABLE_10)
+        self.get_logger().info(f'{self.n} robots, {self.rate:g} Hz of sim time')
+
+    def reject(self, why):
+        self.rejected += 1
+        self.get_logger().warning(f'rejected true_poses ({self.rejected} so far): {why}',
+                                  throttle_duration_sec=5.0)
+
+    def on_poses(self, msg: TruePoses):
+        try:
+            ids, poses, active = validate_poses(msg)
+        except (ValueError, TypeError) as e:
+            self.reject(str(e))
+            return
+        t_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        if self.last_stamp_ns is not None and t_ns < self.last_stamp_ns:
+            self.get_logger().info('sim time went backwards: measurement schedule restarted')
+            self.last_round = None
+        self.last_stamp_ns = t_ns
+        k = math.floor(t_ns / self.period_ns + 1e-9)
+        if self.last_round is not None and k <= self.last_round:
+            return
+        self.last_round = k
+        self.rounds += 1
+        rows = measure(poses, self.cfg, self.rng, active)
+        for m in rows:
+            obs = int(ids[m.observer])
+            if obs >= self.n:
+                self.get_logger().warning(f'robot id {obs} >= robots ({self.n}): not published',
+                                          throttle_duration_sec=10.0)
+                continue
+            out = RelativePositions()
+            out.header.stamp = msg.header.stamp
+            out.header.frame_id = self.frames[obs]
+            out.robot_id = obs
+            out.range_max = float(self.cfg.max_range)
+            out.ids = array.array('H', ids[m.ids].astype(np.uint16).tobytes())
+            out.ranges = array.array('f', m.ranges.astype(np.float32).tobytes())
+            out.bearings = array.array('f', m.bearings.astype(np.float32).tobytes())
+            self.pubs[obs].publish(out)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RelPosEmulator()
+        rclpy.spin(node, make_executor())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
