@@ -65,6 +65,7 @@ def ros_env():
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(_domain_id(_counter[0]))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
     env['PYTHONUNBUFFERED'] = '1'
     return env
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import array
 import math
+import os
 import time
 
 import numpy as np
@@ -60,7 +61,11 @@ WATCHDOG_PERIOD = 0.025     # wall s of the timeout timer (lockstep)
 
 
 def make_executor():
-    """EventsExecutor when this rclpy has it (much faster here), else SingleThreadedExecutor."""
+    """EventsExecutor when this rclpy has it (much faster here), else SingleThreadedExecutor.
+
+    DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor."""
+    if os.environ.get('DPSO_EXECUTOR', '') == 'single':
+        return SingleThreadedExecutor()
     try:
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()

@@ -84,6 +84,7 @@ class _RelPos:
         self.n = world.n
         self.dt = dt
         self.last_round = -1
+        self._next = 0              # first control step of the next round
         self.snap = None            # raw poses of the latest round
         self.snap_time = 0.0
         self.result = None          # (ranges dicts, true distances) of the latest round, if computed
@@ -92,9 +93,16 @@ class _RelPos:
     def tick(self):
         """Call once per control step before the readings are processed."""
         k = self.world.step_count
+        if k < self._next:
+            return
         r = int(math.floor(k * self.dt * RELPOS_HZ + 1e-9))
         if r > self.last_round:
             self.last_round = r
+            x = self.dt * RELPOS_HZ
+            c = max(k + 1, int(math.ceil((r + 1) / x)) - 1)
+            while math.floor(c * x + 1e-9) <= r:
+                c += 1
+            self._next = c            # the first later step that starts a new round
             if self.snap is not None and self.result is None:
                 self.rng.standard_normal(self._skip)   # the unread round's draws
             self.snap = self.world._pose.copy()
@@ -143,7 +151,7 @@ def _simulate(schedules, world, teleports, dt, relpos=None, on_events=None, posi
     while not st.done():
         if relpos is not None:
             relpos.tick()
-            if started and agents and np.any(st.count + 1 >= st.length):
+            if started and agents and st.readings_to_next_end <= 1:
                 ranges, _ = relpos.latest()
                 for a in agents:
                     a.set_ranges(ranges[a.learner.robot_id])

@@ -91,6 +91,11 @@ class SwarmStepper:
         cmd = np.where(self._is_eval, v, self._fixed_cmd)
         return cmd, events, repositions
 
+    @property
+    def readings_to_next_end(self):
+        """Readings until the next segment end: 1 means the next reading ends a segment."""
+        return self._left
+
     def done(self):
         return all(s is not None and s.kind == 'done' for s in self.segments)
 

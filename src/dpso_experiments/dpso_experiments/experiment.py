@@ -1,0 +1,588 @@
+"""Experiment campaigns of the paper (Figs. 4-8, 10, 11, Table 2) on the headless engine.
+
+    scripts/experiment NAME [--runs N] [--out DIR] [--jobs J] [--iterations K]
+
+NAME: team-size | neighborhoods | comm-range | swarm-mean | diversity | neighbours | real-robot | all.
+Each learning run is one task (ProcessPoolExecutor over --jobs processes) whose result goes to its
+own file OUT/runs/<condition>/<seed>.json, written atomically; a run whose file exists with the
+same configuration is not redone, so an interrupted campaign resumes where it stopped, and
+experiments sharing a condition (comm-range / swarm-mean / diversity / neighbours all use the
+Model B runs; team-size's 10-robot case is neighborhoods' lbest) share its files. Run seeds are
+0..N-1 in every condition (common random numbers across conditions).
+
+Outputs in OUT: <experiment>.csv data (per run) and summaries, fig*.png drawn like the paper's
+(bars of means with standard-error bars across runs; curves over iterations), report.md with our
+numbers beside the paper's claims and the Mann-Whitney U tests the paper reports.
+
+"Final best performance" of a run (Figs. 5, 6, 10, 11) is the paper's end protocol: the selected
+best controller's mean over 40 x 30 s tests with ten robots all running it (the alone test, one
+robot, is also recorded and is what Fig. 4 shows beside it).
+"""
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+
+import numpy as np
+
+from .engine import RunConfig, run_learning
+
+RANGES = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)
+CURVE_RANGES = (0.3, 1.2, 3.3)
+REAL_RANGES = (0.3, 1.0, 3.3)
+PAPER_TABLE2 = {0.3: 0.3, 0.8: 1.8, 1.0: 2.3, 1.2: 3.1, 3.3: 8.9, 5.0: 9.0}
+
+
+def _conditions():
+    c = {}
+    for t in (1, 2, 5, 10):
+        c[f'sim_team{t}_lbest'] = dict(robots=t, neighbourhood='lbest')
+    c['sim_model_a'] = dict(neighbourhood='model_a')
+    for r in RANGES:
+        c[f'sim_model_b_r{r}'] = dict(neighbourhood='model_b', radius=r)
+    real = dict(shuffle='random_walk', occlusion=True)
+    c['real_lbest'] = dict(neighbourhood='lbest', **real)
+    c['real_model_a'] = dict(neighbourhood='model_a', **real)
+    for r in REAL_RANGES:
+        c[f'real_model_b_r{r}'] = dict(neighbourhood='model_b', radius=r, **real)
+    return c
+
+
+CONDITIONS = _conditions()
+EXPERIMENTS = {
+    'team-size': [f'sim_team{t}_lbest' for t in (1, 2, 5, 10)],
+    'neighborhoods': ['sim_team10_lbest', 'sim_model_a', 'sim_model_b_r1.2'],
+    'comm-range': [f'sim_model_b_r{r}' for r in RANGES],
+    'swarm-mean': [f'sim_model_b_r{r}' for r in CURVE_RANGES],
+    'diversity': [f'sim_model_b_r{r}' for r in CURVE_RANGES],
+    'neighbours': [f'sim_model_b_r{r}' for r in RANGES],
+    'real-robot': ['real_lbest', 'real_model_a'] + [f'real_model_b_r{r}' for r in REAL_RANGES],
+}
+ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 'neighbours',
+         'real-robot']
+EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
+
+LABELS = {'sim_team10_lbest': 'lbest', 'sim_model_a': 'Model A', 'sim_model_b_r1.2': 'Model B',
+          'real_lbest': 'lbest', 'real_model_a': 'Model A', 'real_model_b_r1.0': 'Model B'}
+
+
+# ----------------------------------------------------------------------------- running
+def run_config(condition, seed, opts):
+    kw = dict(CONDITIONS[condition])
+    kw.update(seed=int(seed), iterations=opts['iterations'], eval_seconds=opts['eval_seconds'],
+              shuffle_seconds=opts['shuffle_seconds'],
+              final_select_repeats=opts['select_repeats'],
+              final_test_repeats=opts['final_test_repeats'])
+    return RunConfig(**kw)
+
+
+def run_path(out, condition, seed):
+    return os.path.join(out, 'runs', condition, f'{seed}.json')
+
+
+def _write_atomic(path, obj):
+    d = os.path.dirname(path)
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, prefix='.tmp-', suffix='.json')
+    try:
+        with os.fdopen(fd, 'w') as f:
+            json.dump(obj, f, separators=(',', ':'))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def load_run(path, cfg=None):
+    """The stored run, or None when missing, unreadable or of another configuration."""
+    try:
+        with open(path) as f:
+            r = json.load(f)
+    except (OSError, ValueError):
+        return None
+    if cfg is not None and r.get('config') != json.loads(json.dumps(asdict(cfg))):
+        return None
+    return r
+
+
+def _compact(result):
+    """Evaluations as columns (a run has ~1000 of them)."""
+    ev = result.pop('evaluations')
+    cols = ('robot', 'particle', 'iteration', 'kind', 'performance')
+    result['evaluations'] = {k: [e[k] for e in ev] for k in cols}
+    return result
+
+
+def _task(args):
+    condition, seed, opts, path = args
+    cfg = run_config(condition, seed, opts)
+    res = _compact(run_learning(cfg))
+    res['condition'] = condition
+    _write_atomic(path, res)
+    return condition, seed, res['total_wall_seconds']
+
+
+def _cost(condition, opts):
+    c = CONDITIONS[condition]
+    robots = c.get('robots', 10)
+    return (10 // robots) * (1.0 + 0.1 * robots)
+
+
+def ensure_runs(conditions, opts, out, jobs, log=print, run=True):
+    """Run every (condition, seed) without a valid file; returns {condition: [run dicts]}
+    (finished runs only: with run=False nothing is run and the report uses what exists).
+
+    Seed-major order (all conditions of seed 0, then of seed 1, ...), so a campaign stopped
+    part-way has about as many runs in every condition."""
+    todo = []
+    for c in conditions:
+        for s in range(opts['runs']):
+            p = run_path(out, c, s)
+            if load_run(p, run_config(c, s, opts)) is None:
+                todo.append((c, s, opts, p))
+    todo.sort(key=lambda t: (t[1], -_cost(t[0], opts), t[0]))
+    n_all = len(conditions) * opts['runs']
+    if not run:
+        log(f'{n_all - len(todo)} of {n_all} runs done; report only')
+        todo = []
+    else:
+        log(f'{n_all - len(todo)} of {n_all} runs already done; running {len(todo)} on {jobs} '
+            'process(es)')
+    try:
+        from tqdm import tqdm
+    except ImportError:           # pragma: no cover
+        tqdm = None
+    bar = tqdm(total=len(todo), desc='runs', unit='run', file=sys.stderr,
+               disable=not todo) if tqdm else None
+    if jobs <= 1:
+        for t in todo:
+            _task(t)
+            bar and bar.update(1)
+    elif todo:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            futs = [ex.submit(_task, t) for t in todo]
+            for f in as_completed(futs):
+                f.result()
+                bar and bar.update(1)
+    if bar:
+        bar.close()
+    runs = {}
+    for c in conditions:
+        got = [load_run(run_path(out, c, s), run_config(c, s, opts)) for s in range(opts['runs'])]
+        runs[c] = [r for r in got if r is not None]
+    return runs
+
+
+# ----------------------------------------------------------------------------- statistics
+def mean_sem(x):
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return float('nan'), float('nan')
+    sem = float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else 0.0
+    return float(x.mean()), sem
+
+
+def mwu(x, y):
+    """Two-sided Mann-Whitney U test p-value (nan when a side is empty or all values tie)."""
+    from scipy.stats import mannwhitneyu
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size == 0 or y.size == 0:
+        return float('nan')
+    try:
+        return float(mannwhitneyu(x, y, alternative='two-sided').pvalue)
+    except ValueError:
+        return float('nan')
+
+
+def finals(runs, key='team_mean'):
+    return [r['final'][key] for r in runs]
+
+
+def curve(runs, key):
+    """(runs, iterations + 1) array; one row of nan when there is no run."""
+    if not runs:
+        return np.full((1, 2), np.nan)
+    return np.array([[h[key] for h in r['history']] for r in runs], dtype=float)
+
+
+def _argmax(vals, labels):
+    v = np.asarray(vals, dtype=float)
+    return 'nan' if not np.isfinite(v).any() else labels[int(np.nanargmax(v))]
+
+
+def _fmt(x, nd=3):
+    return 'nan' if x is None or not np.isfinite(x) else f'{x:.{nd}f}'
+
+
+def _write_csv(path, header, rows):
+    import csv
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for r in rows:
+            w.writerow([f'{v:.6g}' if isinstance(v, float) else v for v in r])
+
+
+# ----------------------------------------------------------------------------- plotting
+def _plt():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def bar_figure(path, labels, means, sems, xlabel, title, groups=None):
+    """Paper-style bars with standard-error bars. groups: {legend: (means, sems)} side by side."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    x = np.arange(len(labels))
+    if groups:
+        k = len(groups)
+        wdt = 0.8 / k
+        shades = ['0.35', '0.75', '0.55', '0.9']
+        for j, (name, (m, s)) in enumerate(groups.items()):
+            ax.bar(x - 0.4 + wdt * (j + 0.5), m, wdt, yerr=s, capsize=3, color=shades[j % 4],
+                   edgecolor='black', label=name)
+        ax.legend(frameon=False, loc='lower right')
+    else:
+        ax.bar(x, means, 0.6, yerr=sems, capsize=4, color='0.6', edgecolor='black')
+    ax.set_xticks(x, labels)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel('Performance')
+    allm = [v for g in (groups or {'': (means, sems)}).values() for v in g[0]]
+    finite = [v for v in allm if np.isfinite(v)]
+    lo = max(0.0, min(finite) - 0.15) if finite else 0.0
+    ax.set_ylim(lo, min(1.0, max(finite) + 0.08) if finite else 1.0)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def curve_figure(path, curves, ylabel, title, hline=None):
+    """curves {label: (runs, iterations+1) array}: mean across runs with standard-error band."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    styles = ['-', '--', ':', '-.']
+    for j, (name, a) in enumerate(curves.items()):
+        m = a.mean(axis=0)
+        s = a.std(axis=0, ddof=1) / np.sqrt(a.shape[0]) if a.shape[0] > 1 else np.zeros_like(m)
+        it = np.arange(a.shape[1])
+        ax.plot(it, m, styles[j % 4], color='black', label=name)
+        ax.fill_between(it, m - s, m + s, color='0.8', alpha=0.6, linewidth=0)
+    if hline is not None:
+        ax.axhline(hline, color='0.5', linewidth=0.8)
+    ax.set_xlabel('Iteration')
+    ax.set_ylabel(ylabel)
+    ax.legend(frameon=False)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# ----------------------------------------------------------------------------- analyses
+def _per_run_rows(runs_by_cond, conditions, extra=lambda c: []):
+    rows = []
+    for c in conditions:
+        for r in runs_by_cond[c]:
+            f = r['final']
+            rows.append([c] + extra(c) + [r['config']['seed'], f['alone_mean'], f['team_mean'],
+                                          r['history'][-1]['best'], r['history'][-1]['mean']])
+    return rows
+
+
+def analyse_team_size(runs, out):
+    conds = EXPERIMENTS['team-size']
+    teams = [CONDITIONS[c]['robots'] for c in conds]
+    _write_csv(os.path.join(out, 'team_size.csv'),
+               ['condition', 'team_size', 'seed', 'alone', 'ten_robots', 'final_iter_best',
+                'final_iter_mean'],
+               _per_run_rows(runs, conds, lambda c: [CONDITIONS[c]['robots']]))
+    alone = [mean_sem(finals(runs[c], 'alone_mean')) for c in conds]
+    team = [mean_sem(finals(runs[c], 'team_mean')) for c in conds]
+    _write_csv(os.path.join(out, 'team_size_summary.csv'),
+               ['team_size', 'alone_mean', 'alone_sem', 'ten_mean', 'ten_sem', 'runs'],
+               [[t, a[0], a[1], b[0], b[1], len(runs[c])] for t, a, b, c in
+                zip(teams, alone, team, conds)])
+    bar_figure(os.path.join(out, 'fig4_team_size.png'), [str(t) for t in teams], None, None,
+               'Number of robots in learning group',
+               'Fig. 4: final best performance vs team size',
+               groups={'Single robot evaluation': ([a[0] for a in alone], [a[1] for a in alone]),
+                       'Ten robot evaluation': ([b[0] for b in team], [b[1] for b in team])})
+    drop_t = 100 * (team[0][0] - team[-1][0]) / team[0][0]
+    drop_a = 100 * (alone[0][0] - alone[-1][0]) / alone[0][0]
+    p_t = mwu(finals(runs[conds[0]]), finals(runs[conds[-1]]))
+    p_a = mwu(finals(runs[conds[0]], 'alone_mean'), finals(runs[conds[-1]], 'alone_mean'))
+    lines = ['## Team size (paper Fig. 4, Section 3)', '',
+             '![Fig. 4](fig4_team_size.png)', '',
+             '| team size | single-robot evaluation | ten-robot evaluation | runs |',
+             '|---|---|---|---|']
+    for t, a, b, c in zip(teams, alone, team, conds):
+        lines.append(f'| {t} | {_fmt(a[0])} ± {_fmt(a[1])} | {_fmt(b[0])} ± {_fmt(b[1])} | '
+                     f'{len(runs[c])} |')
+    all_alone_higher = all(a[0] > b[0] for a, b in zip(alone, team))
+    lines += ['', f'- Paper: about a 5 % decrease going from one to ten robots; single-robot '
+              f'evaluation above ten-robot evaluation for all team sizes.',
+              f'- Ours: {_fmt(drop_t, 1)} % decrease (ten-robot evaluation) and '
+              f'{_fmt(drop_a, 1)} % (single-robot evaluation) from team 1 to team 10; '
+              f'U-test team 1 vs team 10: p = {_fmt(p_t)} (ten-robot), p = {_fmt(p_a)} (single). '
+              f'Single-robot evaluation higher for every team size: '
+              f'{"yes" if all_alone_higher else "no"}.', '']
+    return lines
+
+
+def _bars_section(runs, out, conds, labels, fname, title, xlabel, csvname):
+    ms = [mean_sem(finals(runs[c])) for c in conds]
+    ma = [mean_sem(finals(runs[c], 'alone_mean')) for c in conds]
+    _write_csv(os.path.join(out, csvname),
+               ['condition', 'seed', 'alone', 'ten_robots', 'final_iter_best', 'final_iter_mean'],
+               _per_run_rows(runs, conds))
+    base = os.path.splitext(csvname)[0]
+    _write_csv(os.path.join(out, base + '_summary.csv'),
+               ['condition', 'label', 'ten_mean', 'ten_sem', 'alone_mean', 'alone_sem', 'runs'],
+               [[c, l, m[0], m[1], a[0], a[1], len(runs[c])]
+                for c, l, m, a in zip(conds, labels, ms, ma)])
+    bar_figure(os.path.join(out, fname), labels, [m[0] for m in ms], [m[1] for m in ms],
+               xlabel, title)
+    rows = ['| condition | final best (ten robots) | single robot | runs |', '|---|---|---|---|']
+    for c, l, m, a in zip(conds, labels, ms, ma):
+        rows.append(f'| {l} | {_fmt(m[0])} ± {_fmt(m[1])} | {_fmt(a[0])} ± {_fmt(a[1])} | '
+                    f'{len(runs[c])} |')
+    return ms, rows
+
+
+def analyse_neighborhoods(runs, out):
+    conds = EXPERIMENTS['neighborhoods']
+    ms, rows = _bars_section(runs, out, conds, ['lbest', 'Model A', 'Model B'],
+                             'fig5_neighborhoods.png',
+                             'Fig. 5: neighbourhood models (Model B r = 1.2 m)',
+                             'Neighborhood type', 'neighborhoods.csv')
+    pa = mwu(finals(runs[conds[1]]), finals(runs[conds[0]]))
+    pb = mwu(finals(runs[conds[2]]), finals(runs[conds[0]]))
+    return ['## Communication-based neighbourhoods (paper Fig. 5, Section 4)', '',
+            '![Fig. 5](fig5_neighborhoods.png)', ''] + rows + [
+        '', '- Paper: Model A and Model B at or above lbest, not significantly '
+            '(U-test A vs lbest p = 0.583, B vs lbest p = 0.110).',
+        f'- Ours: A - lbest = {_fmt(ms[1][0] - ms[0][0])}, B - lbest = '
+        f'{_fmt(ms[2][0] - ms[0][0])}; U-test A vs lbest p = {_fmt(pa)}, '
+        f'B vs lbest p = {_fmt(pb)}.', '']
+
+
+def analyse_comm_range(runs, out):
+    conds = EXPERIMENTS['comm-range']
+    labels = [f'{r}' for r in RANGES]
+    ms, rows = _bars_section(runs, out, conds, labels, 'fig6_comm_range.png',
+                             'Fig. 6: Model B communication range', 'Communication range (m)',
+                             'comm_range.csv')
+    means = [m[0] for m in ms]
+    inter = [1, 2, 3]    # 0.8, 1.0, 1.2
+    bi = _argmax([means[i] for i in inter], inter)
+    bi = 3 if bi == 'nan' else bi
+    p_lo = mwu(finals(runs[conds[bi]]), finals(runs[conds[0]]))
+    p_hi = mwu(finals(runs[conds[bi]]), finals(runs[conds[-1]]))
+    p_33 = mwu(finals(runs[conds[bi]]), finals(runs[conds[4]]))
+    return ['## Communication range (paper Fig. 6, Section 5)', '',
+            '![Fig. 6](fig6_comm_range.png)', ''] + rows + [
+        '', '- Paper: best results for intermediate ranges (0.8-1.2 m); a dip at 1.0 m; '
+            '5.0 m below 3.3 m.',
+        f'- Ours: highest mean at {_argmax(means, RANGES)} m; best intermediate range {RANGES[bi]} m: '
+        f'U-test vs 0.3 m p = {_fmt(p_lo)}, vs 3.3 m p = {_fmt(p_33)}, vs 5.0 m p = {_fmt(p_hi)}.',
+        '']
+
+
+def analyse_swarm_mean(runs, out):
+    conds = EXPERIMENTS['swarm-mean']
+    curves = {f'{r} m': curve(runs[c], 'mean') for r, c in zip(CURVE_RANGES, conds)}
+    _curve_csv(os.path.join(out, 'swarm_mean.csv'), curves)
+    curve_figure(os.path.join(out, 'fig7_swarm_mean.png'), curves, 'Average swarm performance',
+                 'Fig. 7: mean of the personal-best averages (Model B)')
+    end = {k: mean_sem(a[:, -1]) for k, a in curves.items()}
+    ks = list(curves)
+    p1 = mwu(curves[ks[0]][:, -1], curves[ks[1]][:, -1])
+    p2 = mwu(curves[ks[1]][:, -1], curves[ks[2]][:, -1])
+    return ['## Average swarm performance over the iterations (paper Fig. 7)', '',
+            '![Fig. 7](fig7_swarm_mean.png)', '',
+            '| range | swarm mean at the last iteration | runs |', '|---|---|---|'] + [
+        f'| {k} | {_fmt(v[0])} ± {_fmt(v[1])} | {curves[k].shape[0]} |' for k, v in end.items()] + [
+        '', '- Paper: 0.3 m performs poorly; 1.2 m and 3.3 m both perform well.',
+        f'- Ours: U-test at the last iteration, 0.3 vs 1.2 m p = {_fmt(p1)}, '
+        f'1.2 vs 3.3 m p = {_fmt(p2)}.', '']
+
+
+def _curve_csv(path, curves):
+    ks = list(curves)
+    n = max(a.shape[1] for a in curves.values())
+    header = ['iteration']
+    for k in ks:
+        header += [f'{k} mean', f'{k} sem']
+    rows = []
+    for i in range(n):
+        row = [i]
+        for k in ks:
+            a = curves[k][:, i]
+            m, s = mean_sem(a)
+            row += [m, s]
+        rows.append(row)
+    _write_csv(path, header, rows)
+
+
+def analyse_diversity(runs, out):
+    conds = EXPERIMENTS['diversity']
+    raw = {f'{r} m': curve(runs[c], 'diversity') for r, c in zip(CURVE_RANGES, conds)}
+    # normalised to a starting value of 1: the across-run mean divided by its iteration-0 value
+    # (per run alike, so the band is the scaled standard error)
+    norm = {k: a / a[:, :1].mean() for k, a in raw.items()}
+    _curve_csv(os.path.join(out, 'diversity.csv'), norm)
+    curve_figure(os.path.join(out, 'fig8_diversity.png'), norm, 'Diversity (normalised)',
+                 'Fig. 8: particle diversity, normalised to its start (Model B)', hline=1.0)
+    lines = ['## Swarm diversity (paper Fig. 8)', '', '![Fig. 8](fig8_diversity.png)', '',
+             '| range | end / start | max / start | min / start (after start) | '
+             'iterations below start |', '|---|---|---|---|---|']
+    for k, a in norm.items():
+        m = a.mean(axis=0)
+        lines.append(f'| {k} | {_fmt(m[-1], 2)} | {_fmt(m.max(), 2)} | '
+                     f'{_fmt(m[1:].min() if m.size > 1 else m[0], 2)} | '
+                     f'{int((m[1:] < 1).sum())} of {m.size - 1} |')
+    ks = list(norm)
+    p = mwu(norm[ks[0]][:, -1], norm[ks[2]][:, -1])
+    lines += ['', '- Paper: 0.3 m rises to more than twice its start by the end; 3.3 m drops at '
+                  'once and stays below its start; 1.2 m rises early then levels off.',
+              f'- Ours: U-test of the end values, 0.3 vs 3.3 m: p = {_fmt(p)}.', '']
+    return lines
+
+
+def analyse_neighbours(runs, out):
+    from dpso_robot.swarm_metrics import expected_neighbours
+    rows, lines = [], ['## Expected number of neighbours (paper Table 2)', '',
+                       '| r (m) | paper | grid (ours, point robots) | grid (centres >= 6 cm from '
+                       'walls) | measured, relpos during learning | true positions during '
+                       'learning | runs |', '|---|---|---|---|---|---|---|']
+    all_sim_b = [r for c in EXPERIMENTS['comm-range'] if c in runs for r in runs[c]]
+    for rr, c in zip(RANGES, EXPERIMENTS['neighbours']):
+        g0 = expected_neighbours(rr, resolution=300)
+        g1 = expected_neighbours(rr, resolution=300, body_radius=0.06)
+        meas = [np.mean([h['neighbours_measured'] for h in r['history']]) for r in runs[c]]
+        true = [np.mean([h['neighbours_true_by_radius'][str(rr)] for h in r['history']])
+                for r in all_sim_b]
+        m, s = mean_sem(meas)
+        t, ts = mean_sem(true)
+        rows.append([rr, PAPER_TABLE2[rr], g0, g1, m, s, t, ts, len(runs[c])])
+        lines.append(f'| {rr} | {PAPER_TABLE2[rr]} | {_fmt(g0, 2)} | {_fmt(g1, 2)} | '
+                     f'{_fmt(m, 2)} ± {_fmt(s, 2)} | {_fmt(t, 2)} ± {_fmt(ts, 2)} | {len(runs[c])} |')
+    _write_csv(os.path.join(out, 'table2_neighbours.csv'),
+               ['radius', 'paper', 'grid_point', 'grid_body', 'measured_mean', 'measured_sem',
+                'true_mean', 'true_sem', 'runs'], rows)
+    lines += ['', '- Measured: mean over iterations of the per-robot count of robots whose '
+                  'relative-positioning range (10 % noise, no occlusion) is within r, at the end '
+                  "of each iteration's last evaluation, in the Model B runs at that r. True: the "
+                  'same from true positions, pooled over all simulated Model B runs.', '']
+    return lines
+
+
+def analyse_real(runs, out):
+    c10 = ['real_lbest', 'real_model_a', 'real_model_b_r1.0']
+    ms, rows = _bars_section(runs, out, c10, ['lbest', 'Model A', 'Model B'],
+                             'fig10_real_neighborhoods.png',
+                             'Fig. 10: neighbourhoods, real-robot setting (r = 1.0 m)',
+                             'Neighborhood type', 'real_neighborhoods.csv')
+    c11 = [f'real_model_b_r{r}' for r in REAL_RANGES]
+    ms11, rows11 = _bars_section(runs, out, c11, [str(r) for r in REAL_RANGES],
+                                 'fig11_real_comm_range.png',
+                                 'Fig. 11: Model B range, real-robot setting',
+                                 'Communication range (m)', 'real_comm_range.csv')
+    pa = mwu(finals(runs[c10[1]]), finals(runs[c10[0]]))
+    pb = mwu(finals(runs[c10[2]]), finals(runs[c10[0]]))
+    p1 = mwu(finals(runs[c11[1]]), finals(runs[c11[0]]))
+    p3 = mwu(finals(runs[c11[1]]), finals(runs[c11[2]]))
+    return ['## Real-robot setting (paper Figs. 10 and 11, Section 6)', '',
+            'Simulated stand-in for the real robots: 3 s random wheel speeds instead of random '
+            'repositioning, occlusion of the relative positioning on (10 % range noise).', '',
+            '![Fig. 10](fig10_real_neighborhoods.png)', ''] + rows + [
+        '', '- Paper (5 runs): Model B above lbest, Model A below; no significant differences.',
+        f'- Ours: A - lbest = {_fmt(ms[1][0] - ms[0][0])} (U p = {_fmt(pa)}), B - lbest = '
+        f'{_fmt(ms[2][0] - ms[0][0])} (U p = {_fmt(pb)}).', '',
+        '![Fig. 11](fig11_real_comm_range.png)', ''] + rows11 + [
+        '', '- Paper (5 runs): intermediate range (1.0 m) highest, no significant differences.',
+        f'- Ours: 1.0 vs 0.3 m U p = {_fmt(p1)}, 1.0 vs 3.3 m U p = {_fmt(p3)}; highest mean at '
+        f'{_argmax([m[0] for m in ms11], REAL_RANGES)} m.', '']
+
+
+ANALYSES = {'team-size': analyse_team_size, 'neighborhoods': analyse_neighborhoods,
+            'comm-range': analyse_comm_range, 'swarm-mean': analyse_swarm_mean,
+            'diversity': analyse_diversity, 'neighbours': analyse_neighbours,
+            'real-robot': analyse_real}
+
+
+def write_report(name, runs, opts, out, wall):
+    names = ORDER if name == 'all' else [name]
+    n_runs = {c: len(v) for c, v in runs.items()}
+    lo, hi = min(n_runs.values()), max(n_runs.values())
+    got = f'{hi}' if lo == hi else f'{lo} to {hi} (campaign of {opts["runs"]} in progress)'
+    paper_size = opts['iterations'] == 50 and opts['eval_seconds'] == 30.0
+    head = [f'# DPSO reproduction: {name}', '',
+            f'Generated by `scripts/experiment {name} --runs {opts["runs"]} --iterations '
+            f'{opts["iterations"]}` on {time.strftime("%Y-%m-%d %H:%M")} '
+            f'({wall:.0f} s wall for this invocation).', '',
+            f'- **{got} runs per condition** (paper: 100 in simulation, 5 on real robots), '
+            f'**{opts["iterations"]} PSO iterations** (paper: 50), '
+            f'{opts["eval_seconds"]:g} s evaluations (paper: 30 s), '
+            f'{opts["shuffle_seconds"]:g} s shuffles (paper: 3 s).',
+            f'- Final protocol: every personal best {opts["select_repeats"]} x '
+            f'{opts["eval_seconds"]:g} s, best mean selected, then {opts["final_test_repeats"]} x '
+            f'{opts["eval_seconds"]:g} s alone and with ten robots (paper: 5 and 40).',
+            '- Error bars and ± are standard errors across runs; p-values are two-sided '
+            'Mann-Whitney U tests across runs (scipy.stats.mannwhitneyu).',
+            '- "Final best (ten robots)" = the selected controller tested on ten robots all '
+            'running it; "single robot" = tested alone.']
+    if not paper_size:
+        head.append('- **Smaller than the paper\'s setup**: numbers are indicative only.')
+    if hi < 20:
+        head.append(f'- With {got} runs per condition, differences of a few percent are '
+                    'within noise; read the p-values before the bar heights.')
+    head += ['', 'Runs per condition: ' + ', '.join(f'{c}: {k}' for c, k in sorted(n_runs.items())),
+             '']
+    body = []
+    for k in names:
+        body += ANALYSES[k](runs, out)
+    with open(os.path.join(out, 'report.md'), 'w') as f:
+        f.write('\n'.join(head + body) + '\n')
+
+
+# ----------------------------------------------------------------------------- CLI
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='scripts/experiment', description=__doc__.splitlines()[0])
+    ap.add_argument('name', choices=ORDER + ['all'])
+    ap.add_argument('--runs', type=int, default=10)
+    ap.add_argument('--out', default=None, help='default results/<NAME>')
+    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
+    ap.add_argument('--iterations', type=int, default=50)
+    ap.add_argument('--report-only', action='store_true',
+                    help='run nothing: write the report from the finished runs')
+    # small-size options for tests (hidden)
+    ap.add_argument('--eval-seconds', type=float, default=30.0, help=argparse.SUPPRESS)
+    ap.add_argument('--shuffle-seconds', type=float, default=3.0, help=argparse.SUPPRESS)
+    ap.add_argument('--select-repeats', type=int, default=5, help=argparse.SUPPRESS)
+    ap.add_argument('--final-test-repeats', type=int, default=40, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    out = a.out or os.path.join('results', a.name)
+    os.makedirs(out, exist_ok=True)
+    opts = {'runs': a.runs, 'iterations': a.iterations, 'eval_seconds': a.eval_seconds,
+            'shuffle_seconds': a.shuffle_seconds, 'select_repeats': a.select_repeats,
+            'final_test_repeats': a.final_test_repeats}
+    t0 = time.time()
+    runs = ensure_runs(EXPERIMENTS[a.name], opts, out, a.jobs,
+                       log=lambda s: print(s, file=sys.stderr), run=not a.report_only)
+    write_report(a.name, runs, opts, out, time.time() - t0)
+    print(os.path.join(out, 'report.md'))
+
+
+if __name__ == '__main__':
+    main()
