@@ -250,7 +250,7 @@ def bar_figure(path, labels, means, sems, xlabel, title, groups=None):
         for j, (name, (m, s)) in enumerate(groups.items()):
             ax.bar(x - 0.4 + wdt * (j + 0.5), m, wdt, yerr=s, capsize=3, color=shades[j % 4],
                    edgecolor='black', label=name)
-        ax.legend(frameon=False, loc='lower right')
+        ax.legend(frameon=False, loc='upper center', ncol=len(groups), fontsize=8)
     else:
         ax.bar(x, means, 0.6, yerr=sems, capsize=4, color='0.6', edgecolor='black')
     ax.set_xticks(x, labels)
@@ -259,7 +259,7 @@ def bar_figure(path, labels, means, sems, xlabel, title, groups=None):
     allm = [v for g in (groups or {'': (means, sems)}).values() for v in g[0]]
     finite = [v for v in allm if np.isfinite(v)]
     lo = max(0.0, min(finite) - 0.15) if finite else 0.0
-    ax.set_ylim(lo, min(1.0, max(finite) + 0.08) if finite else 1.0)
+    ax.set_ylim(lo, min(1.0, max(finite) + (0.12 if groups else 0.08)) if finite else 1.0)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -279,6 +279,8 @@ def curve_figure(path, curves, ylabel, title, hline=None):
         ax.fill_between(it, m - s, m + s, color='0.8', alpha=0.6, linewidth=0)
     if hline is not None:
         ax.axhline(hline, color='0.5', linewidth=0.8)
+    from matplotlib.ticker import MaxNLocator
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel('Iteration')
     ax.set_ylabel(ylabel)
     ax.legend(frameon=False)

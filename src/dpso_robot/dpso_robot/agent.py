@@ -63,6 +63,7 @@ class Agent:
         self.stage = 'learning'           # 'learning' -> 'selecting' -> 'done'
         self.selection = {}               # particle id -> list of scores
         self.ranges = None                # latest measured {robot id: range [m]}
+        self.neighbourhoods = {}          # particle id -> particles used at the last move
         self._ranges_at_end = None
         self._current = None
 
@@ -111,6 +112,7 @@ class Agent:
                 self.stage = 'selecting' if self.cfg.final_repeats > 0 else 'done'
             else:
                 used = self.learner.move(self._ranges_at_end)
+                self.neighbourhoods = used
                 events.append(Event('moved', {'neighbourhoods': used,
                                               'iteration': self.learner.iteration}))
             events.append(Event('checkpoint'))
@@ -158,6 +160,8 @@ class Agent:
     def to_dict(self):
         return {'learner': self.learner.to_dict(), 'stage': self.stage,
                 'selection': {str(k): v for k, v in self.selection.items()},
+                'neighbourhoods': {str(k): [int(x) for x in v]
+                                   for k, v in self.neighbourhoods.items()},
                 'shuffle_rng': self.rng.bit_generator.state}
 
     def restore(self, d):
@@ -165,6 +169,7 @@ class Agent:
         self.stage = d['stage']
         self.selection = {int(k): [float(x) for x in v] for k, v in d['selection'].items()}
         self.rng.bit_generator.state = d['shuffle_rng']
+        self.neighbourhoods = {int(k): v for k, v in d.get('neighbourhoods', {}).items()}
 
 
 def make_shuffle(cfg, rng, exchange=False, iteration=0):
