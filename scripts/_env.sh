@@ -7,9 +7,6 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export DPSO_ROOT="$ROOT"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export PYTHONDONTWRITEBYTECODE=1
-# Fast DDS over UDP loopback only: no /dev/shm segments, so processes killed on purpose
-# (tests, faults) leave nothing behind that could break the next run.
-export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}"
 
 _say() { echo "[setup] $*" >&2; }
 _die() { echo "[setup] error: $*" >&2; exit 1; }

@@ -65,13 +65,14 @@ def ros_env():
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(_domain_id(_counter[0]))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
 
 @pytest.fixture
 def processes(ros_env):
+    from dpso_experiments.shm import clean_stale_fastdds_shm
+    clean_stale_fastdds_shm()   # what killed processes of earlier tests left in /dev/shm
     procs = Processes(ros_env)
     yield procs
     procs.stop_all()

@@ -154,3 +154,42 @@ def test_config_checks():
         RunConfig(robots=5, neighbourhood='model_a')
     with pytest.raises(ValueError):
         RunConfig(neighbourhood='gbest')
+
+
+def test_stepper_commands_and_segment_ends():
+    """SwarmStepper (with its vectorised command / next-end bookkeeping): controller output while
+    evaluating, constant shuffle speeds while shuffling, 0 when done; ends on segment_steps."""
+    from dpso_robot.agent import AgentConfig, FixedSchedule, segment_steps
+    from dpso_robot.controller import ControllerBank
+    from dpso_robot.stepper import SwarmStepper
+    dt = 0.064
+    acfg = AgentConfig(iterations=0, eval_seconds=0.5, shuffle_seconds=0.3, shuffle='random_walk')
+    w = np.random.default_rng(0).uniform(-5, 5, (2, 24))
+    sch = [FixedSchedule(w[0], 2, acfg, np.random.default_rng(1)),
+           FixedSchedule(w[1], 3, acfg, np.random.default_rng(2))]
+    st = SwarmStepper(sch, dt, 0.25)
+    ref = ControllerBank(w.copy(), 0.25)
+    rng = np.random.default_rng(3)
+    ke, ks = segment_steps(0.5, dt), segment_steps(0.3, dt)
+    k = 0
+    while not st.done():
+        ir = rng.uniform(0, 0.3, (2, 9))
+        cmd, _, _ = st.on_readings(ir, rng.uniform(-0.25, 0.25, (2, 2)))
+        for i in range(2):
+            seg = st.segments[i]
+            if seg.kind == 'evaluate':
+                if st.count[i] == 0:
+                    ref.reset(i)
+            elif seg.kind == 'shuffle':
+                assert tuple(cmd[i]) == seg.wheel_speeds
+            else:
+                assert tuple(cmd[i]) == (0.0, 0.0)
+        v = ref.step(ir)
+        for i in range(2):
+            if st.segments[i].kind == 'evaluate':
+                assert np.array_equal(cmd[i], v[i])
+        k += 1
+        assert k < 1000
+    # robot 1 runs 3 evaluations and 2 shuffles; the stepper's first reading starts them
+    assert k == 1 + 3 * ke + 2 * ks
+    assert len(sch[0].scores) == 2 and len(sch[1].scores) == 3

@@ -523,6 +523,55 @@ ANALYSES = {'team-size': analyse_team_size, 'neighborhoods': analyse_neighborhoo
             'real-robot': analyse_real}
 
 
+def headline(runs):
+    """The paper's claims beside ours, one table row each (for the 'all' report)."""
+    from dpso_robot.swarm_metrics import expected_neighbours
+    f = lambda c, k='team_mean': finals(runs.get(c, []), k)
+    m = lambda c, k='team_mean': mean_sem(f(c, k))[0]
+    rows = ['## At a glance', '', '| claim (paper) | paper | ours |', '|---|---|---|']
+    t1, t10 = m('sim_team1_lbest'), m('sim_team10_lbest')
+    rows.append(f'| drop in final performance (ten-robot test), team 1 -> 10 (Fig. 4) | ~5 % | '
+                f'{_fmt(100 * (t1 - t10) / t1, 1)} % (U p = '
+                f'{_fmt(mwu(f("sim_team1_lbest"), f("sim_team10_lbest")))}) |')
+    a1, a10 = m('sim_team1_lbest', 'alone_mean'), m('sim_team10_lbest', 'alone_mean')
+    rows.append(f'| same, single-robot test (Fig. 4) | lower for 10 | '
+                f'{_fmt(100 * (a1 - a10) / a1, 1)} % |')
+    lb = m('sim_team10_lbest')
+    rows.append(f'| Model A - lbest (Fig. 5), U-test p | >= 0, p = 0.583 | '
+                f'{_fmt(m("sim_model_a") - lb)}, p = '
+                f'{_fmt(mwu(f("sim_model_a"), f("sim_team10_lbest")))} |')
+    rows.append(f'| Model B (1.2 m) - lbest (Fig. 5), U-test p | >= 0, p = 0.110 | '
+                f'{_fmt(m("sim_model_b_r1.2") - lb)}, p = '
+                f'{_fmt(mwu(f("sim_model_b_r1.2"), f("sim_team10_lbest")))} |')
+    cr = [m(f'sim_model_b_r{r}') for r in RANGES]
+    rows.append(f'| best communication range (Fig. 6) | intermediate (0.8-1.2 m) | '
+                f'{_argmax(cr, RANGES)} m (' + ', '.join(f'{r}: {_fmt(v)}' for r, v in
+                                                         zip(RANGES, cr)) + ') |')
+    sm = {r: curve(runs.get(f'sim_model_b_r{r}', []), 'mean')[:, -1] for r in CURVE_RANGES}
+    rows.append('| swarm mean at the end, 0.3 / 1.2 / 3.3 m (Fig. 7) | 0.3 low, 1.2 and 3.3 '
+                'high | ' + ' / '.join(_fmt(mean_sem(v)[0]) for v in sm.values()) + ' |')
+    dv = {}
+    for r in CURVE_RANGES:
+        a = curve(runs.get(f'sim_model_b_r{r}', []), 'diversity')
+        dv[r] = a.mean(axis=0) / a[:, 0].mean()
+    rows.append(f'| diversity end/start, 0.3 m (Fig. 8) | > 2 | {_fmt(dv[0.3][-1], 2)} |')
+    rows.append(f'| diversity, 3.3 m: max after start / end (Fig. 8) | < 1 throughout | '
+                f'{_fmt(dv[3.3][1:].max() if dv[3.3].size > 1 else float("nan"), 2)} / '
+                f'{_fmt(dv[3.3][-1], 2)} |')
+    rows.append(f'| diversity, 1.2 m: max / end (Fig. 8) | rises early, levels off | '
+                f'{_fmt(dv[1.2].max(), 2)} / {_fmt(dv[1.2][-1], 2)} |')
+    rows.append('| expected neighbours, grid, r = ' + ', '.join(str(r) for r in RANGES) +
+                ' (Table 2) | ' + ', '.join(str(PAPER_TABLE2[r]) for r in RANGES) + ' | ' +
+                ', '.join(_fmt(expected_neighbours(r, resolution=300), 1) for r in RANGES) + ' |')
+    rl = m('real_lbest')
+    rows.append(f'| real-robot setting: A - lbest / B (1.0 m) - lbest (Fig. 10) | < 0 / > 0 | '
+                f'{_fmt(m("real_model_a") - rl)} / {_fmt(m("real_model_b_r1.0") - rl)} |')
+    rr = [m(f'real_model_b_r{r}') for r in REAL_RANGES]
+    rows.append(f'| real-robot setting: best range of 0.3 / 1.0 / 3.3 m (Fig. 11) | 1.0 m | '
+                f'{_argmax(rr, REAL_RANGES)} m |')
+    return rows + ['']
+
+
 def write_report(name, runs, opts, out, wall):
     names = ORDER if name == 'all' else [name]
     n_runs = {c: len(v) for c, v in runs.items()}
@@ -551,7 +600,7 @@ def write_report(name, runs, opts, out, wall):
                     'within noise; read the p-values before the bar heights.')
     head += ['', 'Runs per condition: ' + ', '.join(f'{c}: {k}' for c, k in sorted(n_runs.items())),
              '']
-    body = []
+    body = headline(runs) if name == 'all' else []
     for k in names:
         body += ANALYSES[k](runs, out)
     with open(os.path.join(out, 'report.md'), 'w') as f:

@@ -72,6 +72,8 @@ def main(argv=None):
     opts = parse_args(argv)
     env = ros_env()
     os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+    from .shm import clean_stale_fastdds_shm
+    clean_stale_fastdds_shm()         # left by processes killed in earlier runs
     from .swarm_run import SwarmRun   # imports rclpy: after the environment is set
     run = SwarmRun(opts, env)
     code = run.execute()
