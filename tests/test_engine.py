@@ -127,7 +127,7 @@ def test_lazy_relpos_equals_measuring_every_round():
     cfg = RelPosConfig(range_noise=0.1, occlusion=True)
     world_a = World(WorldConfig(n_robots=n), np.random.default_rng(1))
     world_b = World(WorldConfig(n_robots=n), np.random.default_rng(1))
-    eager_rng, lazy = np.random.default_rng(2), None
+    eager_rng = np.random.default_rng(2)
     lazy = _RelPos(world_b, cfg, np.random.default_rng(2), dt)
     cmd_rng = np.random.default_rng(3)
     last_round, eager = -1, None

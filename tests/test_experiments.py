@@ -103,3 +103,5 @@ def test_process_pool_path(tmp_path):
     assert (tmp_path / 'fig7_swarm_mean.png').exists()
     assert len(list((tmp_path / 'runs').rglob('*.json'))) == 3
     assert not list((tmp_path / 'runs').rglob('.tmp-*'))
+    for p in (tmp_path / 'runs').rglob('*.json'):
+        assert p.stat().st_mode & 0o777 == 0o644

@@ -1,7 +1,6 @@
 """Behaviour of the pymunk arena (arena_sim.world) against the paper (Section 3.1) and first principles."""
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest

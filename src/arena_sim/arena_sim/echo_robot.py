@@ -17,7 +17,7 @@ from geometry_msgs.msg import TwistStamped
 
 from dpso_interfaces.msg import IrProximity
 
-from .sim_node import make_executor
+from dpso_robot.spin import make_executor, spin
 
 
 class EchoRobot(Node):
@@ -53,7 +53,7 @@ def main(args=None):
     node = None
     try:
         node = EchoRobot()
-        rclpy.spin(node, make_executor())
+        spin(node, make_executor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

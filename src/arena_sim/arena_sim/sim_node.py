@@ -33,12 +33,13 @@ from __future__ import annotations
 
 import array
 import math
-import os
 import time
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from dpso_robot import seeds
+from dpso_robot.spin import make_executor, spin
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -58,19 +59,6 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 WHEEL_JOINTS = ['left_wheel_joint', 'right_wheel_joint']
 REPUBLISH_PERIOD = 0.5      # wall s between re-publications while waiting at startup / paused
 WATCHDOG_PERIOD = 0.025     # wall s of the timeout timer (lockstep)
-
-
-def make_executor():
-    """EventsExecutor when this rclpy has it (much faster here), else SingleThreadedExecutor.
-
-    DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor."""
-    if os.environ.get('DPSO_EXECUTOR', '') == 'single':
-        return SingleThreadedExecutor()
-    try:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    except Exception:  # noqa: BLE001 - older rclpy, or it failed to construct
-        return SingleThreadedExecutor()
 
 
 def _fdesc(text, lo=None, hi=None, step=0.0):
@@ -133,7 +121,8 @@ class ArenaSim(Node):
 
         self.cfg = WorldConfig(arena_size=arena, n_robots=self.n, slip_noise=slip,
                                ir_noise=ir_noise, control_dt=dt, substeps=substeps)
-        self.world = World(self.cfg, np.random.default_rng(seed))
+        self.world = World(self.cfg, seeds.world_rng(seed))
+        self.teleport_rngs = [seeds.teleport_rng(seed, i) for i in range(self.n)]
         self.dt_ns = int(round(dt * 1e9))
 
         n = self.n
@@ -356,7 +345,7 @@ class ArenaSim(Node):
             res.message = f'unknown robot_id {i} (robots are 0..{self.n - 1})'
             return res
         try:
-            self.world.teleport_random(i)
+            self.world.teleport_random(i, self.teleport_rngs[i])
         except Exception as e:  # noqa: BLE001 - e.g. arena too crowded
             res.success = False
             res.message = f'teleport failed: {e}'
@@ -397,8 +386,7 @@ def main(args=None):
     node = None
     try:
         node = ArenaSim()
-        executor = make_executor()
-        rclpy.spin(node, executor)
+        spin(node, make_executor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -31,7 +31,7 @@ on `robots_final_team` (10) robots all running it (evaluate_fixed).
 """
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 

@@ -6,11 +6,9 @@ logs/<process>.log, state/ (each robot's checkpoints and evaluation log).
 Exit codes: 0 done, 2 bad arguments, 3 a child process failed, 4 timed out, 130 interrupted.
 """
 import argparse
-import json
 import os
 import random
 import sys
-import time
 
 import yaml
 

@@ -27,6 +27,7 @@ from .agent import Agent, AgentConfig, FixedSchedule
 from .learner import BestRecord, RobotLearner, assign_particles
 from .pso import PsoParams
 from .state import load_latest_good, save_state
+from .spin import spin
 from .stepper import SwarmStepper
 
 SWARM_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
@@ -278,22 +279,12 @@ class RobotNode(Node):
         self.status_pub.publish(m)
 
 
-def make_executor():
-    try:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    except ImportError:  # pragma: no cover - older rclpy
-        return rclpy.executors.SingleThreadedExecutor()
-
-
 def main(args=None):
     rclpy.init(args=args)
     node = None
     try:
         node = RobotNode()
-        executor = make_executor()
-        executor.add_node(node)
-        executor.spin()
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -21,7 +21,9 @@ import math
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from dpso_robot import seeds
+from dpso_robot.spin import make_executor, spin
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -31,14 +33,6 @@ from dpso_interfaces.msg import RelativePositions, TruePoses
 from .model import RelPosConfig, measure
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
-
-
-def make_executor():
-    try:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    except Exception:  # noqa: BLE001
-        return SingleThreadedExecutor()
 
 
 def _fdesc(text, lo, hi):
@@ -87,7 +81,7 @@ class RelPosEmulator(Node):
         self.cfg = RelPosConfig(max_range=max_range, range_noise=range_noise,
                                 bearing_noise=math.radians(bearing_deg), occlusion=occlusion,
                                 body_radius=body_radius)
-        self.rng = np.random.default_rng(seed)
+        self.rng = seeds.relpos_rng(seed)
         self.period_ns = 1e9 / self.rate
         self.last_round = None          # index k of the last round measured (due at k / rate)
         self.last_stamp_ns = None
@@ -143,7 +137,7 @@ def main(args=None):
     node = None
     try:
         node = RelPosEmulator()
-        rclpy.spin(node, make_executor())
+        spin(node, make_executor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -1,0 +1,35 @@
+"""Spinning a node, for every node of the project (robot, simulator, emulator).
+
+The EventsExecutor of this rclpy (experimental in Jazzy) is several times faster here, but its
+blocking spin() / spin_once() without a timeout never dispatch anything and ignore Ctrl-C; with
+it we call spin_once with a timeout, which blocks in the middleware until work arrives (no busy
+loop) and returns at least every 0.2 s so that shutdown is seen.
+DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor."""
+import os
+
+import rclpy
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+
+
+def make_executor():
+    if os.environ.get('DPSO_EXECUTOR', '') == 'single':
+        return SingleThreadedExecutor()
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except Exception:  # noqa: BLE001 - older rclpy, or it failed to construct
+        return SingleThreadedExecutor()
+
+
+def spin(node, executor=None):
+    """rclpy.spin(node, executor), with the EventsExecutor work-around above."""
+    executor = executor or make_executor()
+    if isinstance(executor, (SingleThreadedExecutor, MultiThreadedExecutor)):
+        rclpy.spin(node, executor)
+        return
+    executor.add_node(node)
+    try:
+        while executor.context.ok():
+            executor.spin_once(timeout_sec=0.2)
+    finally:
+        executor.remove_node(node)

@@ -1,0 +1,180 @@
+"""relpos_emulator node over real DDS, fed with TruePoses published by the test."""
+import math
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RELPOS = os.path.join(ROOT, 'install', 'relpos_emulator', 'lib', 'relpos_emulator',
+                      'relpos_emulator')
+DT_NS = 64_000_000
+
+
+class Feeder:
+    def __init__(self, n, domain):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+        from dpso_interfaces.msg import RelativePositions, TruePoses
+        self.rclpy, self.TruePoses = rclpy, TruePoses
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.node = rclpy.create_node('test_feeder', context=self.ctx)
+        self.pub = self.node.create_publisher(
+            TruePoses, '/arena_sim/true_poses',
+            QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
+        self.got = [[] for _ in range(n)]
+        self.subs = [self.node.create_subscription(
+            RelativePositions, f'robot_{i}/relative_positions',
+            lambda m, i=i: self.got[i].append(m), qos_profile_sensor_data) for i in range(n)]
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        try:
+            while self.ctx.ok():
+                self.ex.spin_once(timeout_sec=0.1)
+        except Exception:  # noqa: BLE001
+            pass
+
+    def wait_connected(self, timeout=20.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.pub.get_subscription_count() > 0 and all(
+                    s.get_publisher_count() > 0 for s in self.subs):
+                time.sleep(0.3)
+                return
+            time.sleep(0.05)
+        raise AssertionError('relpos_emulator not discovered')
+
+    def publish(self, step, poses, active=None, ids=None):
+        m = self.TruePoses()
+        t = step * DT_NS
+        m.header.stamp.sec, m.header.stamp.nanosec = t // 10**9, t % 10**9
+        m.header.frame_id = 'arena'
+        m.arena_size, m.body_radius = 3.0, 0.06
+        poses = np.asarray(poses, dtype=float)
+        n = len(poses)
+        m.ids = list(range(n)) if ids is None else ids
+        m.x, m.y, m.theta = poses[:, 0].tolist(), poses[:, 1].tolist(), poses[:, 2].tolist()
+        m.active = [True] * n if active is None else active
+        self.pub.publish(m)
+
+    def close(self):
+        self.rclpy.try_shutdown(context=self.ctx)
+        self.thread.join(timeout=5)
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def feeder_factory(ros_env, monkeypatch):
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    made = []
+
+    def make(n):
+        f = Feeder(n, int(ros_env['ROS_DOMAIN_ID']))
+        made.append(f)
+        return f
+    yield make
+    for f in made:
+        f.close()
+
+
+def start_relpos(processes, tmp_path, **params):
+    args = [RELPOS, '--ros-args']
+    for k, v in params.items():
+        args += ['-p', f'{k}:={v}']
+    return processes.start(args, log_path=str(tmp_path / 'relpos.log'))
+
+
+def stamp_ns(m):
+    return m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+
+
+def feed(f, steps, poses, first=1, wall_rate=250.0):
+    for k in range(first, first + steps):
+        f.publish(k, poses)
+        time.sleep(1.0 / wall_rate)
+
+
+LAYOUT = [(1.0, 1.0, 0.0),             # 0: sees 3 straight ahead at 0.5 m; 1 is hidden by 3
+          (2.0, 1.0, math.pi / 2),     # 1: sees 3 and (not) 0 behind 3 ...
+          (1.0, 2.5, -math.pi / 2),    # 2: sees 0 straight ahead at 1.5 m
+          (1.5, 1.0, math.pi)]         # 3: between 0 and 1
+
+
+def test_rate_is_15_hz_of_sim_time(processes, feeder_factory, tmp_path):
+    relpos = start_relpos(processes, tmp_path, robots=4, seed=3)
+    f = feeder_factory(4)
+    f.wait_connected()
+    steps = 250                                     # 16 s of sim time at 64 ms
+    feed(f, steps, LAYOUT)
+    time.sleep(0.5)
+    assert relpos.poll() is None
+    lo, hi = 2 * 10**9, 14 * 10**9                  # count over 12 sim seconds
+    for i in range(4):
+        stamps = sorted(stamp_ns(m) for m in f.got[i])
+        n = sum(lo <= s < hi for s in stamps)
+        assert abs(n - 15 * 12) <= 12, (i, n)       # 15 +- 1 per sim second
+        assert all(s % DT_NS == 0 for s in stamps), 'stamp is not a poses stamp'
+        gaps = np.diff([s for s in stamps if lo <= s < hi])
+        assert gaps.min() >= DT_NS and gaps.max() <= 2 * DT_NS, np.unique(gaps)
+
+
+def test_ranges_and_bearings_match_geometry(processes, feeder_factory, tmp_path):
+    start_relpos(processes, tmp_path, robots=4, seed=4)
+    f = feeder_factory(4)
+    f.wait_connected()
+    feed(f, 400, LAYOUT)
+    time.sleep(0.5)
+    p = np.array(LAYOUT)
+    expect_seen = {0: {2, 3}, 1: {2, 3}, 2: {0, 1, 3}, 3: {0, 1, 2}}
+    for i in range(4):
+        msgs = f.got[i]
+        assert len(msgs) > 200, (i, len(msgs))
+        per = {j: ([], []) for j in range(4)}
+        for m in msgs:
+            assert m.robot_id == i and m.header.frame_id == f'robot_{i}/base_link'
+            assert set(m.ids) == expect_seen[i], (i, list(m.ids))
+            for j, r, b in zip(m.ids, m.ranges, m.bearings):
+                per[j][0].append(r)
+                per[j][1].append(b)
+        for j in expect_seen[i]:
+            dx, dy = p[j, 0] - p[i, 0], p[j, 1] - p[i, 1]
+            r_true = math.hypot(dx, dy)
+            b_true = math.atan2(dy, dx) - p[i, 2]
+            r = np.array(per[j][0])
+            b = np.angle(np.exp(1j * (np.array(per[j][1]) - b_true)))   # wrapped error
+            assert abs(r.mean() / r_true - 1) < 0.03, (i, j, r.mean(), r_true)
+            assert 0.07 < r.std() / r_true < 0.13, (i, j, r.std() / r_true)
+            assert abs(b.mean()) < math.radians(1.0), (i, j, b.mean())
+            assert math.radians(2.0) < b.std() < math.radians(4.0), (i, j, b.std())
+
+
+def test_malformed_poses_do_not_kill_the_node(processes, feeder_factory, tmp_path):
+    relpos = start_relpos(processes, tmp_path, robots=2, seed=5)
+    f = feeder_factory(2)
+    f.wait_connected()
+    good = [(1.0, 1.0, 0.0), (2.0, 1.0, 0.0)]
+    m = f.TruePoses()
+    m.ids, m.x, m.y, m.theta, m.active = [0, 1], [1.0], [1.0, 2.0], [0.0, 0.0], [True, True]
+    f.pub.publish(m)                                   # mismatched lengths
+    m = f.TruePoses()
+    m.ids, m.x, m.y, m.theta, m.active = [0, 1], [1.0, float('nan')], [1.0, 2.0], [0.0, 0.0], \
+        [True, True]
+    m.header.stamp.sec = 1
+    f.pub.publish(m)                                   # NaN
+    m.ids, m.x = [0, 0], [1.0, 2.0]
+    f.pub.publish(m)                                   # duplicate ids
+    time.sleep(0.5)
+    assert all(len(g) == 0 for g in f.got), 'malformed poses produced measurements'
+    feed(f, 50, good, first=20)
+    time.sleep(0.5)
+    assert relpos.poll() is None, (tmp_path / 'relpos.log').read_text()[-2000:]
+    assert len(f.got[0]) >= 40 and len(f.got[1]) >= 40
+    assert 'rejected' in (tmp_path / 'relpos.log').read_text()
