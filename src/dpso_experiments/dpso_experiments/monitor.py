@@ -2,14 +2,11 @@
 learning status. Builds the per-iteration history (best, mean, diversity) from them."""
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
 from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
+from dpso_robot import qos
 from dpso_robot.swarm_metrics import diversity
 
-SWARM_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
-                       durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
-RELIABLE = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.RELIABLE)
 KIND_NAME = {0: 'new', 1: 'best', 2: 'fixed'}
 
 
@@ -24,20 +21,24 @@ class SwarmMonitor(Node):
         self.positions = {}            # iteration -> {particle: position evaluated as 'new'}
         self.status = {}               # robot -> LearningStatus
         self.senders = {}              # robot -> set of robots whose bests it could have heard
-        self.sim_seconds = 0.0
-        self.create_subscription(EvaluationRecord, '/swarm/evaluations', self.on_eval, RELIABLE)
-        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, SWARM_QOS)
+        self.phase_sim = {}            # phase -> latest sim time seen [s] (each phase restarts)
+        self.create_subscription(EvaluationRecord, '/swarm/evaluations', self.on_eval, qos.EVALUATIONS)
+        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, qos.SWARM)
         for r in range(robots):
             self.create_subscription(LearningStatus, f'/robot_{r}/learning_status',
-                                     self.on_status, 10)
+                                     self.on_status, qos.STATUS)
 
     def reset(self, robots, phase):
         self.robots, self.phase = robots, phase
         self.status = {}
 
+    @property
+    def sim_seconds(self):
+        return float(sum(self.phase_sim.values()))
+
     def _stamp(self, h):
         t = h.stamp.sec + h.stamp.nanosec * 1e-9
-        self.sim_seconds = max(self.sim_seconds, t)
+        self.phase_sim[self.phase] = max(self.phase_sim.get(self.phase, 0.0), t)
         return t
 
     def on_eval(self, m):

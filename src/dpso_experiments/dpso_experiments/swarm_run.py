@@ -102,17 +102,16 @@ class SwarmRun:
         for r in range(o.robots):
             self.start_robot(r, o.robots, state_dir=self.state_dir)
         m = self.monitor
-        bar = tqdm(total=total, desc='learning', unit='eval', dynamic_ncols=True)
+        bar = tqdm(total=total, desc='learning', unit='eval', dynamic_ncols=True, mininterval=1.0)
 
         def progress():
-            bar.n = m.count('learn')
             hist = m.history()
             if hist:
                 h = hist[-1]
                 bar.set_postfix_str(f"iteration {h['iteration']}/{o.iterations} "
                                     f"best {h['best']:.3f} mean {h['mean']:.3f} "
                                     f"sim {m.sim_seconds:.0f}s", refresh=False)
-            bar.refresh()
+            bar.update(m.count('learn') - bar.n)
         names = {f'robot_{r}' for r in range(o.robots)}
         self.wait(lambda: m.done_robots() >= o.robots and m.count('learn') >= total,
                   progress, names)
@@ -127,11 +126,10 @@ class SwarmRun:
             self.start_robot(r, robots, mode='test', test_weights=list(weights),
                              test_repeats=o.final_test_repeats)
         total = robots * o.final_test_repeats
-        bar = tqdm(total=total, desc=label, unit='eval', dynamic_ncols=True)
+        bar = tqdm(total=total, desc=label, unit='eval', dynamic_ncols=True, mininterval=1.0)
 
         def progress():
-            bar.n = self.monitor.count(label)
-            bar.refresh()
+            bar.update(self.monitor.count(label) - bar.n)
         self.wait(lambda: self.monitor.count(label) >= total, progress,
                   {f'robot_{r}' for r in range(robots)})
         bar.close()

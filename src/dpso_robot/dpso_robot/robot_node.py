@@ -14,15 +14,14 @@ from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import (QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy,
-                       qos_profile_sensor_data)
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, ParticleBest,
                                  RelativePositions)
 from dpso_interfaces.srv import RandomizePose
 
-from . import diff_drive, seeds, validation
+from . import diff_drive, qos, seeds, validation
 from .agent import Agent, AgentConfig, FixedSchedule
 from .learner import BestRecord, RobotLearner, assign_particles
 from .pso import PsoParams
@@ -30,9 +29,6 @@ from .state import load_latest_good, save_state
 from .spin import spin
 from .stepper import SwarmStepper
 
-SWARM_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
-                       durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
-RELIABLE = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.RELIABLE)
 KIND_CODE = {'new': 0, 'best': 1, 'select': 2, 'fixed': 2}
 PHASE = {'evaluate': LearningStatus.PHASE_EVALUATING, 'shuffle': LearningStatus.PHASE_SHUFFLING,
          'done': LearningStatus.PHASE_DONE}
@@ -94,10 +90,10 @@ class RobotNode(Node):
         ns = self.get_namespace().rstrip('/')
         self.frame = (ns.lstrip('/') or f'robot_{self.rid}') + '/base_link'
         self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', 10)
-        self.status_pub = self.create_publisher(LearningStatus, 'learning_status', 10)
-        self.best_pub = self.create_publisher(ParticleBest, '/swarm/particle_best', SWARM_QOS)
-        self.eval_pub = self.create_publisher(EvaluationRecord, '/swarm/evaluations', RELIABLE)
-        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, SWARM_QOS)
+        self.status_pub = self.create_publisher(LearningStatus, 'learning_status', qos.STATUS)
+        self.best_pub = self.create_publisher(ParticleBest, '/swarm/particle_best', qos.SWARM)
+        self.eval_pub = self.create_publisher(EvaluationRecord, '/swarm/evaluations', qos.EVALUATIONS)
+        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, qos.SWARM)
         self.create_subscription(IrProximity, 'ir_proximity', self.on_ir,
                                  qos_profile_sensor_data)
         self.create_subscription(JointState, 'joint_states', self.on_joints,

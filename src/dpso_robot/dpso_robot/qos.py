@@ -1,0 +1,13 @@
+"""QoS of the swarm-wide topics, shared by publishers and subscribers (mismatched reliability
+silently means no communication)."""
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+
+# Particle bests: reliable, and kept for late joiners (a restarted robot, a robot that started
+# late) so they hear the others' last bests at once.
+SWARM = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
+                   durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# Evaluation records: reliable and kept (a robot's first evaluations can end before the
+# monitor has discovered it, at high real-time factors).
+EVALUATIONS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
+                         durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+STATUS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
