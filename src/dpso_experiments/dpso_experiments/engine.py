@@ -38,6 +38,7 @@ import numpy as np
 from arena_sim.world import World, WorldConfig, wrap_angle
 from dpso_robot.agent import Agent, AgentConfig, FixedSchedule
 from dpso_robot.controller import MAX_WHEEL_SPEED
+from dpso_robot.diff_drive import command_round_trip, encoder_round_trip
 from dpso_robot.learner import RobotLearner, assign_particles
 from dpso_robot.pso import PsoParams
 from dpso_robot.stepper import SwarmStepper
@@ -155,7 +156,9 @@ def _simulate(schedules, world, teleports, dt, relpos=None, on_events=None, posi
                 ranges, _ = relpos.latest()
                 for a in agents:
                     a.set_ranges(ranges[a.learner.robot_id])
-        cmd, events, rep = on_readings(ir_readings(), wheel_speeds())
+        # readings and commands pass through the same unit conversions as on the ROS path
+        # (encoders in rad/s, commands as a twist), so both give bit-identical numbers
+        cmd, events, rep = on_readings(ir_readings(), encoder_round_trip(wheel_speeds()))
         started = True
         if events and on_events is not None:
             on_events(events)
@@ -163,7 +166,7 @@ def _simulate(schedules, world, teleports, dt, relpos=None, on_events=None, posi
             world.teleport_random(i, teleports[i])
         if positions is not None and world.step_count % pos_every == 0:
             positions.append([world.time, world.poses()[:, :2].round(4).tolist()])
-        step(cmd)
+        step(np.column_stack(command_round_trip(cmd[:, 0], cmd[:, 1])))
     return st
 
 
