@@ -20,7 +20,8 @@ def test_every_message_crosses_dds_intact(processes, ros_env):
     out, err = sub.communicate(timeout=60)
     got = {}
     for line in out.splitlines():
-        got.update(json.loads(line))
+        if line.startswith('MSG '):
+            got.update(json.loads(line[4:]))
     assert set(got) == set(SAMPLES), f'missing {set(SAMPLES) - set(got)}; stderr: {err[-2000:]}'
     for name in SAMPLES:
         sent = json.loads(json.dumps(to_plain(make(name))))

@@ -33,7 +33,7 @@ def main(mode, timeout=20.0):
         while time.time() < end and len(got) < len(SAMPLES):
             rclpy.spin_once(node, timeout_sec=0.1)
         for n, v in got.items():
-            print(json.dumps({n: v}), flush=True)
+            print('MSG ' + json.dumps({n: v}), flush=True)  # DDS may log to stdout too
     node.destroy_node()
     rclpy.try_shutdown()
 

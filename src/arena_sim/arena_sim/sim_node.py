@@ -52,6 +52,7 @@ from sensor_msgs.msg import JointState
 from dpso_interfaces.msg import IrProximity, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive
 from dpso_robot.diff_drive import twist_to_wheels, wheel_to_joint_velocity
+from dpso_robot.state import RejectionLog
 
 from .world import World, WorldConfig
 
@@ -116,6 +117,8 @@ class ArenaSim(Node):
                                                   0, 2**62)).value
         self.log_every = p('log_every', 1000, _idesc(
             'debug log line (sim time, real-time factor) every N steps', 1, 10**9)).value
+        rej_file = p('rejections_file', '', ParameterDescriptor(
+            description='JSON file of rejected cmd_vel counts per reason ("" = none)')).value
         if self.mode not in ('lockstep', 'realtime'):
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
 
@@ -132,6 +135,11 @@ class ArenaSim(Node):
         self.last_cmd_wall = np.full(n, time.monotonic())  # realtime: wall time of latest command
         self.stale_commands = 0
         self.invalid_commands = 0
+        # non_finite_cmd_vel, future_cmd_vel (stale commands are counted apart: they are normal
+        # after a step_timeout)
+        self.rejections = RejectionLog(rej_file or None, node='arena_sim')
+        if self.rejections.load_error:
+            self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
         self.started = False
         self.done = False
 
@@ -259,6 +267,7 @@ class ArenaSim(Node):
         v = (msg.twist.linear.x, msg.twist.angular.z)
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
             self.invalid_commands += 1
+            self.rejections.count('non_finite_cmd_vel')
             self.get_logger().warning(f'robot_{i}: non-finite cmd_vel ignored',
                                       throttle_duration_sec=5.0)
             return
@@ -277,6 +286,7 @@ class ArenaSim(Node):
             self.stale_commands += 1
         else:
             self.invalid_commands += 1
+            self.rejections.count('future_cmd_vel')
             self.get_logger().warning(f'robot_{i}: cmd_vel stamped in the future ignored',
                                       throttle_duration_sec=5.0)
             return
@@ -296,6 +306,7 @@ class ArenaSim(Node):
 
     def on_watchdog(self):
         now = time.monotonic()
+        self.rejections.maybe_write()
         if self.done:
             return
         if not self.started:
@@ -327,6 +338,7 @@ class ArenaSim(Node):
     # ------------------------------------------------------------------ realtime
     def on_realtime_tick(self):
         now = time.monotonic()
+        self.rejections.maybe_write()
         silent = (now - self.last_cmd_wall > self.step_timeout) & self.live
         for i in np.flatnonzero(silent):
             self.get_logger().warning(f'robot_{i}: no cmd_vel for {self.step_timeout:g} s; '
@@ -391,6 +403,7 @@ def main(args=None):
         pass
     finally:
         if node is not None:
+            node.rejections.write(force=True)
             node.destroy_node()
         rclpy.try_shutdown()
 

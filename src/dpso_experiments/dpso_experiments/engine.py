@@ -45,7 +45,7 @@ from dpso_robot.stepper import SwarmStepper
 from dpso_robot.swarm_metrics import diversity
 from relpos_emulator.model import RelPosConfig, measure
 
-from . import seeds
+from dpso_robot import seeds
 
 RELPOS_HZ = 15.0
 NEIGHBOUR_RADII = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)   # Table 2: true counts recorded for each

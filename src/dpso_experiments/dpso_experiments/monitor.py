@@ -5,16 +5,22 @@ from rclpy.node import Node
 
 from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
 from dpso_robot import qos
+from dpso_robot import validation
+from dpso_robot.learner import assign_particles
 from dpso_robot.swarm_metrics import diversity
 
 KIND_NAME = {0: 'new', 1: 'best', 2: 'fixed'}
 
 
 class SwarmMonitor(Node):
-    def __init__(self, robots, swarm_size, phase='learn'):
+    def __init__(self, robots, swarm_size, phase='learn', iterations=None):
         super().__init__('dpso_monitor')
         self.robots = robots
         self.swarm_size = swarm_size
+        self.iterations = iterations   # bests claiming a later iteration are rejected
+        self.owner_of = {p: r for r, ps in enumerate(assign_particles(robots, swarm_size))
+                         for p in ps}
+        self.rejected = {}             # reason -> count of particle bests not recorded
         self.phase = phase
         self.evaluations = []          # dicts, in arrival order
         self.bests = {}                # iteration -> {particle: (performance, count, position)}
@@ -54,6 +60,17 @@ class SwarmMonitor(Node):
             self.positions.setdefault(m.iteration, {})[m.particle_id] = np.array(m.weights)
 
     def on_best(self, m):
+        # the robots' own rule (validation.py), the iteration window being the planned run
+        bad = validation.check_particle_best(
+            m.robot_id, m.particle_id, m.iteration, m.position, m.performance, m.evaluations,
+            self.owner_of, m.iteration, self.swarm_size, self.robots)
+        if bad is None and self.iterations is not None and m.iteration > self.iterations:
+            bad = 'iteration_out_of_window'
+        if bad:
+            self.rejected[bad] = self.rejected.get(bad, 0) + 1
+            self.get_logger().warn(f'particle best not recorded ({bad}): {self.rejected}',
+                                   throttle_duration_sec=5.0)
+            return
         self.bests.setdefault(m.iteration, {})[m.particle_id] = (
             m.performance, m.evaluations, np.array(m.position))
 

@@ -21,6 +21,7 @@ class ProcessGroup:
         self.env = env
         self.log_dir = log_dir
         self.children = {}
+        self.on_start = None      # called with no argument after every start
         os.makedirs(log_dir, exist_ok=True)
 
     def start(self, name, argv):
@@ -32,7 +33,14 @@ class ProcessGroup:
                                       start_new_session=True)
         log.close()
         self.children[name] = child
+        if self.on_start is not None:
+            self.on_start()
         return child
+
+    def note(self, name, line):
+        """Append a line to a child's log (e.g. why it was restarted)."""
+        with open(self.children[name].log_path, 'a') as f:
+            f.write(line + '\n')
 
     def restart(self, name):
         child = self.children[name]

@@ -37,8 +37,10 @@ def parse_args(argv=None):
                     help='skip the end protocol (selection, 40 runs alone, 40 with the team)')
     ap.add_argument('--final-test-repeats', type=int, help='end protocol runs (default 40)')
     ap.add_argument('--on-child-exit', choices=['stop', 'restart'],
-                    help='a robot process that dies: stop the run, or restart it from its '
-                         'checkpoint (default stop)')
+                    help='a child process that dies: stop the run (exit code 3), or restart '
+                         'it (a robot resumes from its checkpoint; arena_sim and '
+                         'relpos_emulator start again); restarts are logged and counted in '
+                         'summary.json "restarts" (default stop)')
     a = ap.parse_args(argv)
     opts = dict(DEFAULTS)
     if a.config:

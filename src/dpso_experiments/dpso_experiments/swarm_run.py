@@ -40,23 +40,40 @@ class SwarmRun:
         self.o = opts
         self.out = os.path.abspath(opts.out)
         os.makedirs(self.out, exist_ok=True)
+        os.makedirs(os.path.join(self.out, 'state'), exist_ok=True)
         self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'))
         self.state_dir = os.path.join(self.out, 'state')
         self.interrupted = False
         self.wall0 = time.monotonic()
+        self.restarts = {}        # child name -> times restarted (summary.json "restarts")
+        self.pids_path = os.path.join(self.out, 'pids.json')
+        self.procs.on_start = self._write_pids
+
+    def _write_pids(self):
+        """out/pids.json: {child name: pid (= its process group)} of the children running now,
+        rewritten at every start and restart (for fault injection and debugging)."""
+        pids = {n: c.proc.pid for n, c in self.procs.children.items()
+                if c.proc is not None and c.proc.poll() is None}
+        tmp = self.pids_path + '.tmp'
+        with open(tmp, 'w') as f:
+            json.dump(pids, f)
+        os.replace(tmp, self.pids_path)
 
     # --- children ------------------------------------------------------------------
     def start_sim(self, robots, seed):
         o = self.o
         self.procs.start('arena_sim', [executable('arena_sim', 'arena_sim')] + ros_args(dict(
             robots=robots, seed=seed, mode=o.mode, realtime_factor=o.realtime_factor,
-            step_timeout=o.step_timeout)))
+            step_timeout=o.step_timeout,
+            rejections_file=os.path.join(self.state_dir, 'rejections_arena_sim.json'))))
 
     def start_relpos(self, robots, seed):
         o = self.o
         self.procs.start('relpos_emulator', [executable('relpos_emulator', 'relpos_emulator')]
                          + ros_args(dict(robots=robots, seed=seed, occlusion=o.occlusion,
-                                         max_range=o.relpos_max_range, use_sim_time=True)))
+                                         max_range=o.relpos_max_range, use_sim_time=True,
+                                         rejections_file=os.path.join(
+                                             self.state_dir, 'rejections_relpos_emulator.json'))))
 
     def start_robot(self, r, robots, **extra):
         o = self.o
@@ -74,7 +91,10 @@ class SwarmRun:
 
     # --- waiting ----------------------------------------------------------------------
     def wait(self, done, progress, robot_names):
-        """Spin the monitor until done(); handle children that exit."""
+        """Spin the monitor until done(); handle children that exit: with --on-child-exit
+        restart every child (robots, arena_sim, relpos_emulator) is started again with the same
+        arguments (a robot resumes from its checkpoint, the simulator starts again at sim time
+        0 and the robots take it as a new time base); with stop the run ends (exit code 3)."""
         deadline = self.wall0 + self.o.timeout
         while not done():
             self.executor.spin_once(timeout_sec=0.1)
@@ -84,8 +104,13 @@ class SwarmRun:
             if time.monotonic() > deadline:
                 raise TimeoutError(f'run exceeded --timeout {self.o.timeout:g} s')
             for name, rc in self.procs.exited():
-                if name in robot_names and self.o.on_child_exit == 'restart':
-                    tqdm.write(f'{name} exited with code {rc}: restarting it from its checkpoint')
+                if self.o.on_child_exit == 'restart':
+                    what = 'from its checkpoint' if name in robot_names else 'with the same ' \
+                        'arguments'
+                    msg = f'{name} exited with code {rc}: restarting it {what}'
+                    tqdm.write(msg)
+                    self.procs.note(name, f'--- scripts/run: {msg} ---')
+                    self.restarts[name] = self.restarts.get(name, 0) + 1
                     self.procs.restart(name)
                 else:
                     raise ChildFailed(f'{name} exited with code {rc} '
@@ -163,7 +188,8 @@ class SwarmRun:
         prev = signal.signal(signal.SIGINT, self._on_sigint)
         signal.signal(signal.SIGTERM, self._on_sigint)
         rclpy.init()
-        self.monitor = SwarmMonitor(self.o.robots, self.o.particles)
+        self.monitor = SwarmMonitor(self.o.robots, self.o.particles,
+                                    iterations=self.o.iterations)
         self.executor = rclpy.executors.SingleThreadedExecutor()
         self.executor.add_node(self.monitor)
         code, status, final = 0, 'completed', None
@@ -189,6 +215,26 @@ class SwarmRun:
     def _on_sigint(self, *_):
         self.interrupted = True
 
+    def _rejections(self):
+        """Rejected input per receiver and reason: the robots' state/rejections_robot_<i>.json
+        and the monitor's own count of particle bests it did not record."""
+        out = {}
+        for r in range(self.o.robots):
+            path = os.path.join(self.state_dir, f'rejections_robot_{r}.json')
+            try:
+                with open(path) as f:
+                    out[f'robot_{r}'] = json.load(f)['rejected']
+            except (OSError, ValueError, KeyError):
+                pass
+        for name in ('arena_sim', 'relpos_emulator'):
+            try:
+                with open(os.path.join(self.state_dir, f'rejections_{name}.json')) as f:
+                    out[name] = json.load(f)['rejected']
+            except (OSError, ValueError, KeyError):
+                pass
+        out['monitor'] = dict(sorted(self.monitor.rejected.items()))
+        return out
+
     def write_outputs(self, status, final):
         m, o = self.monitor, self.o
         hist = m.history()
@@ -201,7 +247,9 @@ class SwarmRun:
             best_weights=None if fb is None else [float(x) for x in fb[2]],
             sim_seconds=float(m.sim_seconds), wall_seconds=time.monotonic() - self.wall0,
             history=hist, final=final,
-            evaluations=len(m.evaluations))
+            evaluations=len(m.evaluations),
+            restarts=dict(sorted(self.restarts.items())),
+            rejected=self._rejections())
         if final is not None:
             summary['best_weights'] = final['best_weights']
         with open(os.path.join(self.out, 'summary.json'), 'w') as f:

@@ -6,7 +6,9 @@ driver's topics (ir_proximity, joint_states, cmd_vel, relative_positions) and to
 channel, so the simulator and real Khepera III drivers are interchangeable (docs/DRIVER.md).
 """
 import csv
+import json
 import os
+import time
 
 import numpy as np
 import rclpy
@@ -25,7 +27,7 @@ from . import diff_drive, qos, seeds, validation
 from .agent import Agent, AgentConfig, FixedSchedule
 from .learner import BestRecord, RobotLearner, assign_particles
 from .pso import PsoParams
-from .state import load_latest_good, save_state
+from .state import load_latest_good, save_state, write_json_atomic
 from .spin import spin
 from .stepper import SwarmStepper
 
@@ -33,6 +35,10 @@ KIND_CODE = {'new': 0, 'best': 1, 'select': 2, 'fixed': 2}
 PHASE = {'evaluate': LearningStatus.PHASE_EVALUATING, 'shuffle': LearningStatus.PHASE_SHUFFLING,
          'done': LearningStatus.PHASE_DONE}
 NO_PARTICLE = 65535
+# A stamp further back than this many control steps is a new time base (the driver or the
+# simulator restarted, sim time starts again); a smaller step back is an out-of-order reading.
+TIME_BASE_RESET_STEPS = 4
+REJECTIONS_WRITE_PERIOD = 1.0   # wall s: rejection counts are written at most this often
 
 
 class RobotNode(Node):
@@ -69,7 +75,13 @@ class RobotNode(Node):
         self.assignment = assign_particles(int(p['robots']), int(p['swarm_size']))
         self.owner_of = {pid: r for r, pids in enumerate(self.assignment) for pid in pids}
         self.rejected = {}
-        self._rejection_log_count = 0
+        self._rejections_path = None
+        self._rejections_dirty = False
+        self._rejections_written = 0.0
+        if p['state_dir']:
+            self._rejections_path = os.path.join(p['state_dir'],
+                                                 f'rejections_robot_{self.rid}.json')
+            self.rejected = self._load_rejections()
         self.neighbours = []
         self._ckpt = None
         cfg = AgentConfig(iterations=int(p['iterations']), eval_seconds=float(p['eval_seconds']),
@@ -105,6 +117,7 @@ class RobotNode(Node):
         self.last_stamp = None
         self.last_cmd = (0.0, 0.0)
         self.readings = 0
+        self.time_base_resets = 0
         self.get_logger().info(
             f'robot {self.rid}: mode={p["mode"]} particles={self.assignment[self.rid]} '
             f'neighbourhood={p["neighborhood"]} iteration={getattr(self.learner, "iteration", 0)}')
@@ -119,9 +132,15 @@ class RobotNode(Node):
         if p['state_dir']:
             self._ckpt = os.path.join(p['state_dir'], f'robot_{self.rid}.json')
             state, problems = load_latest_good(self._ckpt)
-            for msg in problems:
-                if 'missing' not in msg:
-                    self.get_logger().error(f'checkpoint: {msg}')
+            corrupt = [m for m in problems if not m.endswith(': missing')]
+            for msg in corrupt:
+                self.get_logger().error(f'checkpoint rejected: {msg}')
+            if state is not None and corrupt:
+                self.get_logger().error('falling back to the previous good checkpoint '
+                                        f'{self._ckpt}.prev')
+            elif state is None and corrupt:
+                self.get_logger().error('no good checkpoint left: learning starts again from '
+                                        'iteration 0')
             if state is not None:
                 agent.learner = RobotLearner.from_dict(state['learner'],
                                                        seeds.learner_rng(p['seed'], self.rid))
@@ -141,12 +160,42 @@ class RobotNode(Node):
             if new:
                 self.csv.writerow(['robot', 'mode', 'iteration', 'particle', 'kind', 'performance'])
 
+    def _load_rejections(self):
+        """Counts written by an earlier run of this robot (they survive a restart)."""
+        try:
+            with open(self._rejections_path) as f:
+                d = json.load(f)
+            return {str(k): int(v) for k, v in d['rejected'].items()}
+        except FileNotFoundError:
+            return {}
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+            self.get_logger().error(f'unreadable {self._rejections_path} ({e}): counts restart')
+            return {}
+
+    def write_rejections(self, force=False):
+        """state_dir/rejections_robot_<id>.json: {"robot_id", "rejected": {reason: count},
+        "total"}, atomically; at each checkpoint, at most every REJECTIONS_WRITE_PERIOD wall
+        seconds while new rejections arrive, and on shutdown."""
+        if self._rejections_path is None or not (force or self._rejections_dirty):
+            return
+        try:
+            write_json_atomic(self._rejections_path, {
+                'robot_id': self.rid, 'rejected': dict(sorted(self.rejected.items())),
+                'total': int(sum(self.rejected.values()))})
+            self._rejections_dirty = False
+            self._rejections_written = time.monotonic()
+        except OSError as e:
+            self.get_logger().error(f'cannot write {self._rejections_path}: {e}',
+                                    throttle_duration_sec=10.0)
+
     # --- inputs ----------------------------------------------------------------
     def _reject(self, reason):
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
-        self._rejection_log_count += 1
+        self._rejections_dirty = True
         self.get_logger().warn(f'rejected input ({reason}); counts so far: {self.rejected}',
                                throttle_duration_sec=5.0)
+        if time.monotonic() - self._rejections_written >= REJECTIONS_WRITE_PERIOD:
+            self.write_rejections()
 
     def on_joints(self, msg):
         bad = validation.check_wheels(msg.name, msg.velocity)
@@ -168,7 +217,8 @@ class RobotNode(Node):
             return
         bad = validation.check_particle_best(
             msg.robot_id, msg.particle_id, msg.iteration, msg.position, msg.performance,
-            msg.evaluations, self.owner_of, self.learner.iteration, int(self.p['swarm_size']))
+            msg.evaluations, self.owner_of, self.learner.iteration, int(self.p['swarm_size']),
+            int(self.p['robots']))
         if bad:
             return self._reject(bad)
         self.learner.receive(BestRecord(msg.particle_id, msg.robot_id, msg.iteration,
@@ -183,8 +233,18 @@ class RobotNode(Node):
         if self.last_stamp is not None:
             if stamp == self.last_stamp:            # the driver repeated a reading: answer again
                 return self._publish_cmd(msg.header.stamp, self.last_cmd)
-            if stamp < self.last_stamp:
+            dt = float(self.p['control_dt'])
+            if stamp < self.last_stamp - TIME_BASE_RESET_STEPS * dt * 1e9:
+                self.get_logger().warn(
+                    f'sensor time went back {(self.last_stamp - stamp) * 1e-9:.3f} s: a new '
+                    'time base (driver or simulator restarted); the evaluation in progress is '
+                    'discarded and restarted')
+                self.time_base_resets += 1
+                self.stepper.restart_segment(0)
+                self.last_stamp = None
+            elif stamp < self.last_stamp:
                 return self._reject('ir_old_stamp')
+        if self.last_stamp is not None:
             gap = (stamp - self.last_stamp) * 1e-9
             if gap > 2.5 * float(self.p['control_dt']):
                 self.get_logger().warn(f'sensor data missing for {gap:.2f} s: the evaluation in '
@@ -207,6 +267,9 @@ class RobotNode(Node):
             self._publish_cmd(msg.header.stamp, self.last_cmd)
         if events or self.readings % int(self.p['status_every']) == 0:
             self._publish_status(msg.header.stamp)
+        if self._rejections_dirty and \
+                time.monotonic() - self._rejections_written >= REJECTIONS_WRITE_PERIOD:
+            self.write_rejections()
 
     # --- outputs ----------------------------------------------------------------
     def _publish_cmd(self, stamp, wheels):
@@ -239,7 +302,11 @@ class RobotNode(Node):
         elif ev.kind == 'moved':
             self.neighbours = sorted({n for ids in ev.data['neighbourhoods'].values() for n in ids})
         elif ev.kind == 'checkpoint' and self._ckpt:
-            save_state(self._ckpt, self.schedule.to_dict())
+            try:
+                save_state(self._ckpt, self.schedule.to_dict())
+            except (ValueError, OSError) as e:   # ValueError: a NaN would have been written
+                self.get_logger().error(f'checkpoint not written, the previous one is kept: {e}')
+            self.write_rejections(force=True)
         elif ev.kind == 'selected':
             self.get_logger().info(f'final selection means: {ev.data["means"]}')
 
@@ -285,6 +352,7 @@ def main(args=None):
         pass
     finally:
         if node is not None:
+            node.write_rejections(force=True)
             node.destroy_node()
         rclpy.try_shutdown()
 

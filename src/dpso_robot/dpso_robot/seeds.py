@@ -1,26 +1,54 @@
-"""The one place where random streams are derived from a run's seed.
+"""The one place that says which random stream drives what (engine and ROS nodes alike).
 
-The ROS nodes and the headless runner both use these, so that one seed gives the same run
-on either path. Each stream is an independent numpy Generator (SeedSequence entropy lists).
+A run seed is an int, or a tuple of ints for derived runs (the final protocol's tests use
+(seed, 1) alone and (seed, 2) with the team). numpy's SeedSequence takes the list of ints, so
+[seed, r, 0] for seed 3 is [3, r, 0] and for (3, 1) it is [3, 1, r, 0].
+
+    learner of robot r      [*seed, r, 0]   PSO initialisation and moves
+    shuffle of robot r      [*seed, r, 1]   random-walk wheel speeds (Agent / FixedSchedule)
+    world                   [*seed, 99]     initial placement, IR noise, wheel slip
+    relative positioning    [*seed, 98]     range/bearing noise (15 Hz rounds)
+    teleport of robot r     [*seed, 100 + r] random repositions between evaluations
 """
 import numpy as np
 
+WORLD = 99
+RELPOS = 98
+TELEPORT_BASE = 100
 
-def learner_rng(seed, robot_id):
-    return np.random.default_rng([int(seed), int(robot_id), 0])
+
+def key(seed):
+    """Seed -> list of ints (int or sequence of ints)."""
+    if isinstance(seed, (int, np.integer)):
+        return [int(seed)]
+    return [int(s) for s in seed]
 
 
-def shuffle_rng(seed, robot_id):
-    return np.random.default_rng([int(seed), int(robot_id), 1])
+def learner_rng(seed, robot):
+    return np.random.default_rng(key(seed) + [int(robot), 0])
+
+
+def shuffle_rng(seed, robot):
+    return np.random.default_rng(key(seed) + [int(robot), 1])
 
 
 def world_rng(seed):
-    return np.random.default_rng([int(seed), 99])
+    return np.random.default_rng(key(seed) + [WORLD])
 
 
 def relpos_rng(seed):
-    return np.random.default_rng([int(seed), 98])
+    return np.random.default_rng(key(seed) + [RELPOS])
 
 
-def teleport_rng(seed, robot_id):
-    return np.random.default_rng([int(seed), 100 + int(robot_id)])
+def teleport_rng(seed, robot):
+    return np.random.default_rng(key(seed) + [TELEPORT_BASE + int(robot)])
+
+
+def alone_test_seed(seed):
+    """Seed of the final protocol's test of the selected controller on one robot alone."""
+    return tuple(key(seed)) + (1,)
+
+
+def team_test_seed(seed):
+    """Seed of the final protocol's test of the selected controller on the whole team."""
+    return tuple(key(seed)) + (2,)

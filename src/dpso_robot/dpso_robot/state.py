@@ -2,7 +2,8 @@
 
 File: JSON (indent=1) {"format": "dpso-state/1", "sha256": ..., "payload": ...};
 sha256 is over the canonical payload (sorted keys, compact separators), so
-truncation or corruption is detected. Writes are atomic (temp file in the same
+truncation or corruption is detected. NaN and infinities are refused on save (ValueError) and
+on load (CorruptStateError): a checkpoint never holds them. Writes are atomic (temp file in the same
 directory, fsync, os.replace, fsync of the directory); the previous file is kept
 as <path>.prev, but only if it still verifies (a bad file never overwrites a good .prev).
 """
@@ -19,7 +20,8 @@ class CorruptStateError(Exception):
 
 
 def _digest(payload):
-    canon = json.dumps(payload, sort_keys=True, separators=(',', ':'))
+    # allow_nan=False: a NaN or infinity never gets into a checkpoint (ValueError on save)
+    canon = json.dumps(payload, sort_keys=True, separators=(',', ':'), allow_nan=False)
     return hashlib.sha256(canon.encode('utf-8')).hexdigest()
 
 
@@ -38,7 +40,7 @@ def save_state(path, learner_dict):
     path = os.fspath(path)
     directory = os.path.dirname(os.path.abspath(path))
     doc = {'format': FORMAT, 'sha256': _digest(learner_dict), 'payload': learner_dict}
-    text = json.dumps(doc, indent=1)
+    text = json.dumps(doc, indent=1, allow_nan=False)
     fd, tmp = tempfile.mkstemp(dir=directory, prefix=os.path.basename(path) + '.', suffix='.tmp')
     try:
         with os.fdopen(fd, 'w', encoding='utf-8') as f:
@@ -59,13 +61,37 @@ def save_state(path, learner_dict):
     _fsync_dir(directory)
 
 
+def _no_constant(name):
+    raise ValueError(f'{name} is not allowed in a state file')
+
+
+def write_json_atomic(path, obj):
+    """Any JSON document, written the same crash-safe way (temp file, fsync, rename)."""
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    text = json.dumps(obj, indent=1, allow_nan=False)
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=os.path.basename(path) + '.', suffix='.tmp')
+    try:
+        with os.fdopen(fd, 'w', encoding='utf-8') as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(directory)
+
+
 def load_state(path):
-    """Payload of a verified state file; CorruptStateError if invalid, FileNotFoundError if absent."""
+    """Payload of a verified state file; CorruptStateError if invalid (NaN or infinity
+    included), FileNotFoundError if absent."""
     with open(path, 'rb') as f:
         raw = f.read()
     try:
-        doc = json.loads(raw.decode('utf-8'))
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        doc = json.loads(raw.decode('utf-8'), parse_constant=_no_constant)
+    except (UnicodeDecodeError, ValueError) as e:   # JSONDecodeError is a ValueError
         raise CorruptStateError(f'{path}: not valid JSON ({e})') from None
     if not isinstance(doc, dict) or doc.get('format') != FORMAT:
         raise CorruptStateError(f'{path}: format is not {FORMAT}')
@@ -85,3 +111,52 @@ def load_latest_good(path):
         except (CorruptStateError, OSError) as e:
             problems.append(str(e))
     return None, problems
+
+
+class RejectionLog:
+    """Counts of rejected input per reason, kept in a JSON file (written atomically at most
+    every `period` wall seconds while counts change, and by write(); loaded again on start,
+    so a restarted process goes on counting). path None: counts in memory only."""
+
+    def __init__(self, path=None, period=1.0, **extra):
+        import time
+        self._time = time.monotonic
+        self.path = path
+        self.period = float(period)
+        self.extra = extra
+        self.counts = {}
+        self._dirty = False
+        self._written = 0.0
+        self.load_error = None
+        if path:
+            try:
+                with open(path) as f:
+                    self.counts = {str(k): int(v) for k, v in json.load(f)['rejected'].items()}
+            except FileNotFoundError:
+                pass
+            except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+                self.load_error = f'{path}: {e}'
+
+    def count(self, reason):
+        self.counts[reason] = self.counts.get(reason, 0) + 1
+        self._dirty = True
+        if self._time() - self._written >= self.period:
+            self.write()
+
+    def maybe_write(self):
+        """Write pending counts once `period` has passed since the last write (call it from a
+        timer: counts that stop changing still reach the file)."""
+        if self._dirty and self._time() - self._written >= self.period:
+            self.write()
+
+    @property
+    def total(self):
+        return int(sum(self.counts.values()))
+
+    def write(self, force=False):
+        if not self.path or not (force or self._dirty):
+            return
+        write_json_atomic(self.path, dict(self.extra, rejected=dict(sorted(self.counts.items())),
+                                          total=self.total))
+        self._dirty = False
+        self._written = self._time()

@@ -18,8 +18,11 @@ ITERATION_WINDOW = 5   # a best more than this many iterations away from ours is
 
 
 def check_particle_best(robot_id, particle_id, iteration, position, performance, evaluations,
-                        owner_of, my_iteration, swarm_size):
-    """owner_of: {particle id: robot id that manages it}."""
+                        owner_of, my_iteration, swarm_size, robots=None):
+    """owner_of: {particle id: robot id that manages it}; robots: team size (None: not checked,
+    an out-of-team sender is then 'not_owner')."""
+    if robots is not None and not 0 <= robot_id < robots:
+        return 'unknown_robot'
     if not 0 <= particle_id < swarm_size:
         return 'unknown_particle'
     if owner_of.get(particle_id) != robot_id:
@@ -28,7 +31,9 @@ def check_particle_best(robot_id, particle_id, iteration, position, performance,
         return 'bad_length'
     if not np.all(np.isfinite(np.asarray(position, dtype=float))):
         return 'non_finite_position'
-    if not (math.isfinite(performance) and 0.0 <= performance <= 1.0):
+    if not math.isfinite(performance):
+        return 'non_finite_performance'
+    if not 0.0 <= performance <= 1.0:
         return 'performance_out_of_range'
     # a best formed at iteration k averages at most k + 1 evaluations (one per iteration)
     if evaluations < 1 or evaluations > iteration + 1:
@@ -63,6 +68,8 @@ def check_relative_positions(ids, ranges, bearings, robots):
     for i, r, b in zip(ids, ranges, bearings):
         if not 0 <= i < robots:
             return 'relpos_unknown_robot'
-        if not (math.isfinite(r) and r >= 0.0) or not math.isfinite(b):
-            return 'relpos_bad_value'
+        if not (math.isfinite(r) and math.isfinite(b)):
+            return 'relpos_non_finite'
+        if r < 0.0:
+            return 'relpos_negative_range'
     return None

@@ -30,6 +30,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from dpso_interfaces.msg import RelativePositions, TruePoses
 
+from dpso_robot.state import RejectionLog
+
 from .model import RelPosConfig, measure
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -40,20 +42,27 @@ def _fdesc(text, lo, hi):
         FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)])
 
 
+class BadPoses(ValueError):
+    def __init__(self, reason, text):
+        super().__init__(text)
+        self.reason = reason
+
+
 def validate_poses(msg: TruePoses):
-    """(ids, poses (n, 3), active) from a TruePoses message; ValueError when malformed."""
+    """(ids, poses (n, 3), active) from a TruePoses message; BadPoses (a ValueError with a
+    .reason: poses_length_mismatch, poses_duplicate_ids, poses_non_finite) when malformed."""
     n = len(msg.ids)
     lens = {'x': len(msg.x), 'y': len(msg.y), 'theta': len(msg.theta), 'active': len(msg.active)}
     if any(v != n for v in lens.values()):
-        raise ValueError(f'array lengths differ: ids {n}, ' +
+        raise BadPoses('poses_length_mismatch', f'array lengths differ: ids {n}, ' +
                          ', '.join(f'{k} {v}' for k, v in lens.items()))
     ids = np.asarray(msg.ids, dtype=int)
     if len(set(ids.tolist())) != n:
-        raise ValueError('duplicate ids')
+        raise BadPoses('poses_duplicate_ids', 'duplicate ids')
     poses = np.column_stack([np.asarray(msg.x, dtype=float), np.asarray(msg.y, dtype=float),
                              np.asarray(msg.theta, dtype=float)]).reshape(n, 3)
     if not np.all(np.isfinite(poses)):
-        raise ValueError('non-finite pose values')
+        raise BadPoses('poses_non_finite', 'non-finite pose values')
     return ids, poses, np.asarray(msg.active, dtype=bool).reshape(n)
 
 
@@ -78,6 +87,9 @@ class RelPosEmulator(Node):
                                            0.001, 1000.0)).value
         body_radius = p('body_radius', 0.06, _fdesc('body radius used for occlusion [m]',
                                                     0.0, 10.0)).value
+        rej_file = p('rejections_file', '', ParameterDescriptor(
+            description='JSON file of rejected true_poses counts per reason ("" = none)')).value
+        self.rejections = RejectionLog(rej_file or None, node='relpos_emulator')
         self.cfg = RelPosConfig(max_range=max_range, range_noise=range_noise,
                                 bearing_noise=math.radians(bearing_deg), occlusion=occlusion,
                                 body_radius=body_radius)
@@ -93,16 +105,18 @@ class RelPosEmulator(Node):
         self.create_subscription(TruePoses, '/arena_sim/true_poses', self.on_poses, RELIABLE_10)
         self.get_logger().info(f'{self.n} robots, {self.rate:g} Hz of sim time')
 
-    def reject(self, why):
+    def reject(self, why, reason='poses_malformed'):
         self.rejected += 1
+        self.rejections.count(reason)
         self.get_logger().warning(f'rejected true_poses ({self.rejected} so far): {why}',
                                   throttle_duration_sec=5.0)
 
     def on_poses(self, msg: TruePoses):
+        self.rejections.maybe_write()
         try:
             ids, poses, active = validate_poses(msg)
         except (ValueError, TypeError) as e:
-            self.reject(str(e))
+            self.reject(str(e), getattr(e, 'reason', 'poses_malformed'))
             return
         t_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         if self.last_stamp_ns is not None and t_ns < self.last_stamp_ns:
@@ -142,6 +156,7 @@ def main(args=None):
         pass
     finally:
         if node is not None:
+            node.rejections.write(force=True)
             node.destroy_node()
         rclpy.try_shutdown()
 
