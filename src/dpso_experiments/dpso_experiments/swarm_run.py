@@ -31,6 +31,9 @@ def ros_args(params):
     return out
 
 
+STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
+
+
 class ChildFailed(Exception):
     pass
 
@@ -83,11 +86,11 @@ class SwarmRun:
                       neighborhood=o.neighborhood, radius=o.radius, seed=o.seed,
                       final_repeats=0 if o.skip_final else o.final_select_repeats,
                       use_sim_time=True)
+        if o.stagger:   # loosely synchronised robots: robot r starts r x stagger s later
+            params['start_time'] = STAGGER_BASE + r * float(o.stagger)
         params.update(extra)
         self.procs.start(f'robot_{r}', [executable('dpso_robot', 'robot')] + ros_args(params)
                          + ['-r', f'__ns:=/robot_{r}'])
-        if o.stagger:
-            time.sleep(o.stagger)
 
     # --- waiting ----------------------------------------------------------------------
     def wait(self, done, progress, robot_names):

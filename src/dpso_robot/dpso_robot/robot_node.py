@@ -63,6 +63,8 @@ class RobotNode(Node):
         'test_weights': ([0.0] * 24, "the 24 weights evaluated in 'test' mode"),
         'test_repeats': (40, "evaluations in 'test' mode"),
         'status_every': (16, 'publish learning_status every N readings'),
+        'start_time': (0.0, 'time [s] of the readings at which learning starts; earlier '
+                            'readings are answered with a stop'),
     }
 
     def __init__(self):
@@ -251,6 +253,8 @@ class RobotNode(Node):
                                        'progress is discarded and restarted')
                 self.stepper.restart_segment(0)
         self.last_stamp = stamp
+        if stamp < float(self.p['start_time']) * 1e9:     # not started yet: stand still
+            return self._publish_cmd(msg.header.stamp, (0.0, 0.0))
         wheels = self.wheels if self.wheels is not None else np.zeros(2)
         cmd, events, repositions = self.stepper.on_readings(
             np.array(msg.proximity, dtype=float)[None], wheels[None])
