@@ -1,7 +1,6 @@
 """Robots started up to 2 s apart, in real time, still exchange their bests within the 3 s
 shuffle window (Sec. 6.1: loose synchronisation is enough)."""
 import json
-import os
 import subprocess
 import sys
 

@@ -1,7 +1,5 @@
 """Same weights, seed and start poses: the ROS path (arena_sim + a robot process, lockstep)
 and the headless engine give the same performance numbers (same code, same numbers)."""
-import os
-import subprocess
 import sys
 import time
 

@@ -28,8 +28,9 @@ class SwarmMonitor(Node):
         self.status = {}               # robot -> LearningStatus
         self.senders = {}              # robot -> set of robots whose bests it could have heard
         self.phase_sim = {}            # phase -> latest sim time seen [s] (each phase restarts)
-        self.create_subscription(EvaluationRecord, '/swarm/evaluations', self.on_eval, qos.EVALUATIONS)
-        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, qos.SWARM)
+        self.create_subscription(EvaluationRecord, '/swarm/evaluations', self.on_eval,
+                                 qos.EVALUATIONS_SUB)
+        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, qos.SWARM_SUB)
         for r in range(robots):
             self.create_subscription(LearningStatus, f'/robot_{r}/learning_status',
                                      self.on_status, qos.STATUS)

@@ -101,6 +101,8 @@ class SwarmRun:
         deadline = self.wall0 + self.o.timeout
         while not done():
             self.executor.spin_once(timeout_sec=0.1)
+            for _ in range(500):            # drain what is queued before doing anything else
+                self.executor.spin_once(timeout_sec=0.0)
             progress()
             if self.interrupted:
                 raise KeyboardInterrupt

@@ -11,3 +11,12 @@ SWARM = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
 EVALUATIONS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
                          durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 STATUS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+
+# Subscriptions keep deeper queues than the publishers: a receiver that is busy for a moment
+# (a checkpoint, a slow core) must not lose messages it would have to count or reject.
+SWARM_SUB = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
+                       durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+EVALUATIONS_SUB = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
+                             durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+SENSOR_SUB = QoSProfile(depth=20, reliability=QoSReliabilityPolicy.BEST_EFFORT,
+                        durability=QoSDurabilityPolicy.VOLATILE)

@@ -16,7 +16,6 @@ from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, ParticleBest,
@@ -107,13 +106,11 @@ class RobotNode(Node):
         self.status_pub = self.create_publisher(LearningStatus, 'learning_status', qos.STATUS)
         self.best_pub = self.create_publisher(ParticleBest, '/swarm/particle_best', qos.SWARM)
         self.eval_pub = self.create_publisher(EvaluationRecord, '/swarm/evaluations', qos.EVALUATIONS)
-        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, qos.SWARM)
-        self.create_subscription(IrProximity, 'ir_proximity', self.on_ir,
-                                 qos_profile_sensor_data)
-        self.create_subscription(JointState, 'joint_states', self.on_joints,
-                                 qos_profile_sensor_data)
-        self.create_subscription(RelativePositions, 'relative_positions', self.on_relpos,
-                                 qos_profile_sensor_data)
+        self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best,
+                                 qos.SWARM_SUB)
+        self.create_subscription(IrProximity, 'ir_proximity', self.on_ir, qos.SENSOR_SUB)
+        self.create_subscription(JointState, 'joint_states', self.on_joints, qos.SENSOR_SUB)
+        self.create_subscription(RelativePositions, 'relative_positions', self.on_relpos, qos.SENSOR_SUB)
         self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose')
         self.wheels = None
         self.last_stamp = None

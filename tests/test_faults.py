@@ -1,0 +1,230 @@
+"""Faults and bad input (issue 8): robots and the simulator killed with SIGKILL during a run
+started as scripts/run starts it, thousands of malformed messages on every topic the nodes read;
+the swarm keeps learning and nothing learned is lost."""
+import json
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from dpso_robot.agent import Agent, AgentConfig
+from dpso_robot.learner import RobotLearner
+from dpso_robot.pso import PsoParams
+from dpso_robot import seeds
+from dpso_robot.state import CorruptStateError, load_state, save_state
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROBOTS, ITERATIONS, EVAL_S, SEED = 4, 10, 3.0, 11
+# The faulty run goes at 5 x real time (not lockstep, which would finish in seconds) so that
+# the injection and the kills happen while it learns; the clean run is the same in lockstep.
+REALTIME = 'mode: realtime\nrealtime_factor: 5.0\nstep_timeout: 1.0\n'
+ROUNDS = 12     # injector rounds: 12 x 108 = 1296 messages published, about 3,000 received
+
+
+def run_cmd(out, config=None):
+    extra = ['--config', str(config)] if config else []
+    return [sys.executable, '-m', 'dpso_experiments.run', *extra, '--robots', str(ROBOTS),
+            '--particles', str(ROBOTS), '--iterations', str(ITERATIONS), '--eval-seconds',
+            str(EVAL_S), '--seed', str(SEED), '--skip-final', '--on-child-exit', 'restart',
+            '--out', str(out)]
+
+
+def read_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def wait_for(cond, timeout, what, alive=None):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        v = cond()
+        if v:
+            return v
+        if alive is not None and alive.poll() is not None:
+            raise AssertionError(f'run ended while waiting for {what}')
+        time.sleep(0.1)
+    raise AssertionError(f'timed out waiting for {what}')
+
+
+def counts(out, receiver):
+    d = read_json(os.path.join(out, 'state', f'rejections_{receiver}.json'))
+    return {} if d is None else d['rejected']
+
+
+def kill_child(out, name):
+    pid = read_json(os.path.join(out, 'pids.json'))[name]
+    os.killpg(pid, signal.SIGKILL)
+    return pid
+
+
+def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
+    rng = random.Random(SEED)
+    out = tmp_path / 'faulty'
+    cfg = tmp_path / 'realtime.yaml'
+    cfg.write_text(REALTIME)
+    with open(tmp_path / 'faulty.log', 'w') as log:
+        run = processes.start(run_cmd(out, cfg), stdout=log)
+    try:
+        # 1. bad input, before any kill: every robot, the monitor, the simulator, the emulator
+        inj = tmp_path / 'injected.json'
+        wait_for(lambda: all(os.path.exists(out / 'logs' / f'robot_{r}.log')
+                             for r in range(ROBOTS)), 60, 'robot processes', run)
+        p = processes.start([sys.executable, os.path.join(HERE, 'ros_helpers', 'injector.py'),
+                             str(ROBOTS), str(ROBOTS), str(ROUNDS), str(inj)],
+                            log_path=str(tmp_path / 'injector.log'),
+                            env=dict(ros_env, PYTHONPATH=os.path.join(HERE, 'ros_helpers') +
+                                     os.pathsep + ros_env.get('PYTHONPATH', '')))
+        assert p.wait(timeout=90) == 0, (tmp_path / 'injector.log').read_text()[-2000:]
+        injected = read_json(inj)
+        expected = injected['expected']
+        nodes = [f'robot_{r}' for r in range(ROBOTS)] + ['arena_sim', 'relpos_emulator']
+
+        def accounted():
+            got = {n: counts(out, n) for n in nodes}
+            return got if all(got[n] == expected[n] for n in nodes) else None
+        try:
+            snapshot = wait_for(accounted, 30, 'rejection counts', run)
+        except AssertionError:
+            raise AssertionError(f'expected {expected}\ngot {({n: counts(out, n) for n in nodes})}')
+        assert run.poll() is None, 'the run ended before the kills'
+
+        # 2. kills at seeded random times: two robots, the simulator
+        victims = rng.sample(range(ROBOTS), 2)
+        plan = sorted([(rng.uniform(0.0, 2.0), f'robot_{victims[0]}'),
+                       (rng.uniform(1.0, 3.0), 'arena_sim'),
+                       (rng.uniform(2.0, 4.0), f'robot_{victims[1]}')])
+        t0, killed = time.monotonic(), []
+        for t, name in plan:
+            time.sleep(max(0.0, t0 + t - time.monotonic()))
+            assert run.poll() is None, f'the run ended before {name} was killed'
+            killed.append((name, kill_child(out, name)))
+        rc = run.wait(timeout=240)
+    finally:
+        processes.kill(run)
+    log_text = (tmp_path / 'faulty.log').read_text()
+    assert rc == 0, log_text[-3000:]
+    s = read_json(out / 'summary.json')
+
+    # the run completed every iteration; the orchestrator restarted each victim once
+    assert s['status'] == 'completed' and s['iterations_completed'] == ITERATIONS
+    assert [h['iteration'] for h in s['history']] == list(range(ITERATIONS + 1))
+    assert s['restarts'] == {name: 1 for name, _ in killed}, s['restarts']
+    for name, _ in killed:
+        assert 'restarting it' in (out / 'logs' / f'{name}.log').read_text()
+    for name in (n for n, _ in killed if n.startswith('robot_')):
+        assert 'resumed from checkpoint' in (out / 'logs' / f'{name}.log').read_text()
+    # the robots that lived through the simulator's restart took its clock as a new time base
+    # (a victim restarted after the simulator never saw the old one)
+    for r in set(range(ROBOTS)) - {int(n.split('_')[1]) for n, _ in killed if n.startswith('robot_')}:
+        assert 'new time base' in (out / 'logs' / f'robot_{r}.log').read_text()
+
+    # no checkpoint holds a NaN (load_state refuses NaN and infinities), each verifies
+    for r in range(ROBOTS):
+        for suffix in ('', '.prev'):
+            path = out / 'state' / f'robot_{r}.json{suffix}'
+            text = path.read_text()
+            assert 'NaN' not in text and 'Infinity' not in text
+            payload = load_state(path)
+            assert payload['learner']['iteration'] <= ITERATIONS
+        for b in load_state(out / 'state' / f'robot_{r}.json')['learner']['known_bests']:
+            assert 0.0 <= b['performance'] <= 1.0 and b['robot_id'] == b['particle_id']
+
+    # every injected message is accounted for, per receiver and reason: exactly at the end of
+    # the injection; counts survive the restarts (they can only grow: a restarted robot also
+    # rejects the other robots' replayed old bests outside its iteration window)
+    assert snapshot == {n: expected[n] for n in nodes}
+    assert s['rejected']['monitor'] == expected['monitor']
+    total_expected = sum(sum(v.values()) for v in expected.values())
+    for n in nodes:
+        final = s['rejected'][n]
+        assert all(final.get(k, 0) >= v for k, v in expected[n].items()), (n, final)
+
+    # learned performance: that of a clean run of the same seed and size, within noise
+    clean = tmp_path / 'clean'
+    p = subprocess.run(run_cmd(clean), env=ros_env, capture_output=True, text=True,
+                       timeout=240, start_new_session=True)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    c = read_json(clean / 'summary.json')
+    assert c['iterations_completed'] == ITERATIONS
+    random_ctrl = c['history'][0]['mean']          # iteration 0: random controllers
+    fault_best, clean_best = s['best_performance'], c['best_performance']
+    fault_mean = np.mean([h['mean'] for h in s['history'][-3:]])
+    clean_mean = np.mean([h['mean'] for h in c['history'][-3:]])
+    report = dict(kills=[n for n, _ in killed], restarts=s['restarts'],
+                  injected_published=injected['sent'], injected_received=total_expected,
+                  rejected=s['rejected'], fault_best=fault_best, clean_best=clean_best,
+                  fault_mean_last3=fault_mean, clean_mean_last3=clean_mean,
+                  random_controller_mean=random_ctrl)
+    print('FAULT REPORT', json.dumps(report))
+    with open(os.environ.get('DPSO_FAULT_REPORT', os.devnull), 'w') as f:
+        json.dump(report, f, indent=1)
+    # Tolerance: both runs' bests are averages of a few 3 s evaluations, whose spread between
+    # repeats of one controller is about 0.1 here; 0.2 is two of those. And the faulty swarm
+    # must have learned: clearly above the random controllers it started from.
+    assert abs(fault_best - clean_best) <= 0.2, report
+    assert abs(fault_mean - clean_mean) <= 0.2, report
+    assert fault_mean > random_ctrl + 0.1, report
+
+
+def _agent(rid=0, robots=2):
+    cfg = AgentConfig(iterations=3, eval_seconds=1.0, shuffle_seconds=0.5)
+    learner = RobotLearner(rid, [rid], PsoParams(swarm_size=robots), 'lbest', 1.2,
+                           seeds.learner_rng(0, rid))
+    return Agent(learner, cfg, seeds.shuffle_rng(0, rid))
+
+
+def test_corrupt_checkpoint_is_reported_and_the_previous_one_used(tmp_path, processes):
+    """Through the node: a truncated current checkpoint is logged as an error and the robot
+    resumes from the previous good one."""
+    state = tmp_path / 'state'
+    state.mkdir()
+    ckpt = state / 'robot_0.json'
+    a = _agent()
+    for it in range(2):                 # two checkpoints: iteration 1, then iteration 2
+        for ev in a.learner.plan():
+            a.learner.record(ev, 0.25)
+        a.learner.finish_evaluations()
+        a.learner.move({})
+        save_state(ckpt, a.to_dict())
+    assert load_state(str(ckpt) + '.prev')['learner']['iteration'] == 1
+    raw = ckpt.read_bytes()
+    ckpt.write_bytes(raw[: len(raw) // 3])          # torn write
+    with pytest.raises(CorruptStateError):
+        load_state(ckpt)
+    exe = [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args', '-p', 'robot_id:=0',
+           '-p', 'robots:=2', '-p', 'swarm_size:=2', '-p', 'iterations:=3',
+           '-p', f'state_dir:={state}', '-r', '__ns:=/robot_0']
+    p = processes.start(exe, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    for line in p.stdout:
+        lines.append(line)
+        if 'resumed from checkpoint' in line or len(lines) > 50:
+            break
+    text = ''.join(lines)
+    assert 'ERROR' in text and 'checkpoint rejected' in text and 'not valid JSON' in text, text
+    assert 'falling back to the previous good checkpoint' in text, text
+    assert 'resumed from checkpoint at iteration 1' in text, text
+
+
+def test_nan_never_enters_a_checkpoint(tmp_path):
+    path = tmp_path / 's.json'
+    a = _agent()
+    save_state(path, a.to_dict())
+    d = a.to_dict()
+    d['learner']['particles'][0]['best_performance'] = math.nan
+    with pytest.raises(ValueError):
+        save_state(path, d)
+    assert load_state(path) == a.to_dict()          # the good one is untouched
+    doc = json.loads(path.read_text())
+    path.write_text(path.read_text().replace(repr(doc['payload']['learner']['radius']), 'NaN', 1))
+    with pytest.raises(CorruptStateError):
+        load_state(path)
