@@ -8,6 +8,8 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
@@ -192,17 +194,18 @@ class SwarmRun:
     def execute(self):
         prev = signal.signal(signal.SIGINT, self._on_sigint)
         signal.signal(signal.SIGTERM, self._on_sigint)
-        rclpy.init()
+        # our handlers, not rclpy's: Ctrl-C must stop the children and still write the outputs
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = SwarmMonitor(self.o.robots, self.o.particles,
                                     iterations=self.o.iterations)
-        self.executor = rclpy.executors.SingleThreadedExecutor()
+        self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.monitor)
         code, status, final = 0, 'completed', None
         try:
             self.learn()
             if not self.o.skip_final:
                 final = self.final_protocol()
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, ExternalShutdownException):
             code, status = 130, 'interrupted'
         except ChildFailed as e:
             code, status = 3, f'child failed: {e}'
