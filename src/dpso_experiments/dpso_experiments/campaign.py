@@ -1,0 +1,179 @@
+"""Conditions of the paper's experiments and the campaign runner: one learning run per task
+over all cores, each stored atomically as OUT/runs/<condition>/<seed>.json so an interrupted
+campaign resumes without redoing finished runs."""
+import json
+import os
+import signal
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from .engine import RunConfig, run_learning
+
+
+RANGES = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)
+CURVE_RANGES = (0.3, 1.2, 3.3)
+REAL_RANGES = (0.3, 1.0, 3.3)
+PAPER_TABLE2 = {0.3: 0.3, 0.8: 1.8, 1.0: 2.3, 1.2: 3.1, 3.3: 8.9, 5.0: 9.0}
+
+
+def _conditions():
+    c = {}
+    for t in (1, 2, 5, 10):
+        c[f'sim_team{t}_lbest'] = dict(robots=t, neighbourhood='lbest')
+    c['sim_model_a'] = dict(neighbourhood='model_a')
+    for r in RANGES:
+        c[f'sim_model_b_r{r}'] = dict(neighbourhood='model_b', radius=r)
+    real = dict(shuffle='random_walk', occlusion=True)
+    c['real_lbest'] = dict(neighbourhood='lbest', **real)
+    c['real_model_a'] = dict(neighbourhood='model_a', **real)
+    for r in REAL_RANGES:
+        c[f'real_model_b_r{r}'] = dict(neighbourhood='model_b', radius=r, **real)
+    return c
+
+
+CONDITIONS = _conditions()
+EXPERIMENTS = {
+    'team-size': [f'sim_team{t}_lbest' for t in (1, 2, 5, 10)],
+    'neighborhoods': ['sim_team10_lbest', 'sim_model_a', 'sim_model_b_r1.2'],
+    'comm-range': [f'sim_model_b_r{r}' for r in RANGES],
+    'swarm-mean': [f'sim_model_b_r{r}' for r in CURVE_RANGES],
+    'diversity': [f'sim_model_b_r{r}' for r in CURVE_RANGES],
+    'neighbours': [f'sim_model_b_r{r}' for r in RANGES],
+    'real-robot': ['real_lbest', 'real_model_a'] + [f'real_model_b_r{r}' for r in REAL_RANGES],
+}
+ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 'neighbours',
+         'real-robot']
+EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
+
+LABELS = {'sim_team10_lbest': 'lbest', 'sim_model_a': 'Model A', 'sim_model_b_r1.2': 'Model B',
+          'real_lbest': 'lbest', 'real_model_a': 'Model A', 'real_model_b_r1.0': 'Model B'}
+
+
+# ----------------------------------------------------------------------------- running
+def run_config(condition, seed, opts):
+    kw = dict(CONDITIONS[condition])
+    kw.update(seed=int(seed), iterations=opts['iterations'], eval_seconds=opts['eval_seconds'],
+              shuffle_seconds=opts['shuffle_seconds'],
+              final_select_repeats=opts['select_repeats'],
+              final_test_repeats=opts['final_test_repeats'])
+    return RunConfig(**kw)
+
+
+def run_path(out, condition, seed):
+    return os.path.join(out, 'runs', condition, f'{seed}.json')
+
+
+def _write_atomic(path, obj):
+    d = os.path.dirname(path)
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, prefix='.tmp-', suffix='.json')
+    try:
+        with os.fdopen(fd, 'w') as f:
+            json.dump(obj, f, separators=(',', ':'))
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)          # mkstemp makes 0600; these are shareable data files
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def load_run(path, cfg=None):
+    """The stored run, or None when missing, unreadable or of another configuration."""
+    try:
+        with open(path) as f:
+            r = json.load(f)
+    except (OSError, ValueError):
+        return None
+    if cfg is not None and r.get('config') != json.loads(json.dumps(asdict(cfg))):
+        return None
+    return r
+
+
+def _compact(result):
+    """Evaluations as columns (a run has ~1000 of them)."""
+    ev = result.pop('evaluations')
+    cols = ('robot', 'particle', 'iteration', 'kind', 'performance')
+    result['evaluations'] = {k: [e[k] for e in ev] for k in cols}
+    return result
+
+
+def _task(args):
+    condition, seed, opts, path = args
+    cfg = run_config(condition, seed, opts)
+    res = _compact(run_learning(cfg))
+    res['condition'] = condition
+    _write_atomic(path, res)
+    return condition, seed, res['total_wall_seconds']
+
+
+def _cost(condition, opts):
+    c = CONDITIONS[condition]
+    robots = c.get('robots', 10)
+    return (10 // robots) * (1.0 + 0.1 * robots)
+
+
+def _raise_interrupt(*_):
+    raise KeyboardInterrupt
+
+
+def ensure_runs(conditions, opts, out, jobs, log=print, run=True):
+    """Run every (condition, seed) without a valid file; returns {condition: [run dicts]}
+    (finished runs only: with run=False nothing is run and the report uses what exists).
+
+    Seed-major order (all conditions of seed 0, then of seed 1, ...), so a campaign stopped
+    part-way has about as many runs in every condition."""
+    todo = []
+    for c in conditions:
+        for s in range(opts['runs']):
+            p = run_path(out, c, s)
+            if load_run(p, run_config(c, s, opts)) is None:
+                todo.append((c, s, opts, p))
+    todo.sort(key=lambda t: (t[1], -_cost(t[0], opts), t[0]))
+    n_all = len(conditions) * opts['runs']
+    if not run:
+        log(f'{n_all - len(todo)} of {n_all} runs done; report only')
+        todo = []
+    else:
+        log(f'{n_all - len(todo)} of {n_all} runs already done; running {len(todo)} on {jobs} '
+            'process(es)')
+    try:
+        from tqdm import tqdm
+    except ImportError:           # pragma: no cover
+        tqdm = None
+    bar = tqdm(total=len(todo), desc='runs', unit='run', file=sys.stderr,
+               disable=not todo) if tqdm else None
+    if jobs <= 1:
+        for t in todo:
+            _task(t)
+            bar and bar.update(1)
+    elif todo:
+        ex = ProcessPoolExecutor(max_workers=jobs)
+        old = signal.signal(signal.SIGTERM, _raise_interrupt)
+        try:
+            futs = [ex.submit(_task, t) for t in todo]
+            for f in as_completed(futs):
+                f.result()
+                bar and bar.update(1)
+        except KeyboardInterrupt:
+            # Ctrl-C or SIGTERM: finished runs are on disk; stop the workers, leave no orphan
+            for p in list(getattr(ex, '_processes', {}).values()):
+                p.kill()
+            ex.shutdown(wait=False, cancel_futures=True)
+            raise
+        finally:
+            signal.signal(signal.SIGTERM, old)
+        ex.shutdown(wait=True)
+    if bar:
+        bar.close()
+    runs = {}
+    for c in conditions:
+        got = [load_run(run_path(out, c, s), run_config(c, s, opts)) for s in range(opts['runs'])]
+        runs[c] = [r for r in got if r is not None]
+    return runs
+
+
+
