@@ -62,20 +62,28 @@ class IrModel:
 
         # Other robots: ray o + t u against circle (c, R).  w = c - o, b = w.u, q = |w|^2 - R^2,
         # first hit at t = b - sqrt(b^2 - q) when b^2 >= q and b > 0; q < 0 means the sensor is
-        # inside that body (overlap) -> t = 0.
-        wx = poses[None, None, :, 0] - ox[:, :, None]         # (n, k, n)
-        wy = poses[None, None, :, 1] - oy[:, :, None]
-        b = wx * ux[:, :, None] + wy * uy[:, :, None]
-        q = wx * wx + wy * wy - R * R
-        disc = b * b - q
-        hit = (disc >= 0.0) & ((b > 0.0) | (q < 0.0))
-        hit &= target_mask[None, None, :]
-        hit &= ~self._self
-        if hit.any():
-            t = b - np.sqrt(np.maximum(disc, 0.0))
-            t = np.where(q < 0.0, 0.0, t)
-            t = np.where(hit, t, np.inf).min(axis=2)
-            d = np.fmin(d, t)
+        # inside that body (overlap) -> t = 0.  Only robots whose centres are within 2R + range
+        # of each other can be seen within range: the others are culled first (readings are
+        # the same; distances beyond the range to such robots are not reported).
+        px, py = poses[:, 0], poses[:, 1]
+        cx = px[None, :] - px[:, None]
+        cy = py[None, :] - py[:, None]
+        reach = 2.0 * R + self.range
+        near = (cx * cx + cy * cy <= reach * reach) & target_mask[None, :] & ~self._self[:, 0, :]
+        rows = np.flatnonzero(near.any(axis=1))
+        if rows.size:
+            oxr, oyr, uxr, uyr = ox[rows], oy[rows], ux[rows], uy[rows]
+            wx = px[None, None, :] - oxr[:, :, None]          # (m, k, n)
+            wy = py[None, None, :] - oyr[:, :, None]
+            b = wx * uxr[:, :, None] + wy * uyr[:, :, None]
+            q = wx * wx + wy * wy - R * R
+            disc = b * b - q
+            hit = (disc >= 0.0) & ((b > 0.0) | (q < 0.0)) & near[rows][:, None, :]
+            if hit.any():
+                t = b - np.sqrt(np.maximum(disc, 0.0))
+                t = np.where(q < 0.0, 0.0, t)
+                t = np.where(hit, t, np.inf).min(axis=2)
+                d[rows] = np.fmin(d[rows], t)
         return np.maximum(d, 0.0)
 
     def readings(self, poses: np.ndarray, target_mask: np.ndarray,

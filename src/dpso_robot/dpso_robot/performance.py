@@ -37,8 +37,9 @@ class PerformanceAccumulator:
         v = np.asarray(v, dtype=float).reshape(self.n, 2)
         ir = np.asarray(ir, dtype=float).reshape(self.n, NUM_SENSORS)
         s = self._scale
-        self._speed += np.clip((np.abs(v[:, 0]) + np.abs(v[:, 1])) * s, 0.0, 1.0)
-        self._turn += np.clip(np.abs(v[:, 0] - v[:, 1]) * s, 0.0, 1.0)
+        # both terms are >= 0 already: only the cap at 1 is needed
+        self._speed += np.minimum((np.abs(v[:, 0]) + np.abs(v[:, 1])) * s, 1.0)
+        self._turn += np.minimum(np.abs(v[:, 0] - v[:, 1]) * s, 1.0)
         self._ir += np.clip(ir, 0.0, 1.0)
         self.steps += 1
 
