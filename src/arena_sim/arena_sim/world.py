@@ -37,6 +37,7 @@ from typing import Optional
 
 import numpy as np
 import pymunk
+import pymunk.batch as batch
 
 from .sensors import IrModel
 
@@ -106,6 +107,8 @@ class World:
             self.bodies.append(body)
             self.shapes.append(shape)
         self._active_idx = list(range(n))
+        self._batch = batch.Buffer()         # reads (the buffer grows as it is filled)
+        self._refresh_order()
         if poses is None:
             self.place_randomly()
         else:
@@ -154,23 +157,24 @@ class World:
         half = 0.5 * c.control_dt * om
         speed = v * np.sinc(half / math.pi)          # chord speed of the arc
         head = self._pose[:, 2] + half
-        vx = (speed * np.cos(head)).tolist()
-        vy = (speed * np.sin(head)).tolist()
-        om = om.tolist()
-        bodies = self.bodies
-        idx = self._active_idx
-        for i in idx:
-            b = bodies[i]
-            b.velocity = (vx[i], vy[i])
-            b.angular_velocity = om[i]
+        # velocities of all bodies in the space's order (the static body's stay 0), set and
+        # read back in one call each (pymunk.batch), not body by body
+        vel = np.zeros((self._order.size, 3))
+        r = self._order[self._robots_in_order]
+        vel[self._robots_in_order, 0] = speed[r] * np.cos(head[r])
+        vel[self._robots_in_order, 1] = speed[r] * np.sin(head[r])
+        vel[self._robots_in_order, 2] = om[r]
+        out = batch.Buffer()                # writes: a fresh buffer around our bytes
+        out.set_float_buf(vel.tobytes())
+        batch.set_space_bodies(self.space, self._SET, out)
         space, h = self.space, self._h
         for _ in range(c.substeps):
             space.step(h)
-        pose = self._pose
-        for i in idx:
-            b = bodies[i]
-            pose[i, 0], pose[i, 1] = b.position
-            pose[i, 2] = b.angle
+        buf = self._batch
+        buf.clear()
+        batch.get_space_bodies(self.space, self._GET, buf)
+        got = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 3)
+        self._pose[r] = got[self._robots_in_order][:, (1, 2, 0)]   # packed as angle, x, y
         self.step_count += 1
 
     # ------------------------------------------------------------------ placement
@@ -199,6 +203,21 @@ class World:
             self._wheels[i] = 0.0
         self._active[i] = active
         self._active_idx = [int(j) for j in np.flatnonzero(self._active)]
+        self._refresh_order()
+
+    _SET = batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
+    _GET = batch.BodyFields.POSITION | batch.BodyFields.ANGLE
+
+    def _refresh_order(self) -> None:
+        # pymunk.batch reads and writes every body of the space (the static one too) in the
+        # space's own order, which changes as robots leave and come back: map it to robot ids.
+        ids = {b.id: i for i, b in enumerate(self.bodies)}
+        buf = self._batch
+        buf.clear()
+        batch.get_space_bodies(self.space, batch.BodyFields.BODY_ID, buf)
+        order = [ids.get(int(k), -1) for k in np.frombuffer(buf.int_buf(), dtype=np.int64)]
+        self._order = np.array(order, dtype=np.intp)
+        self._robots_in_order = self._order >= 0
 
     def _free_pose(self, others: np.ndarray, max_tries: int = 10000, rng=None):
         rng = self.rng if rng is None else rng
