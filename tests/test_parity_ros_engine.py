@@ -22,28 +22,35 @@ def weights():
     return w
 
 
-@pytest.mark.parametrize('shuffle', ['random_walk', 'reposition'])
-def test_ros_path_and_engine_score_identically(processes, tmp_path, shuffle):
+@pytest.mark.parametrize('robots,shuffle', [(1, 'random_walk'), (1, 'reposition'),
+                                            (3, 'reposition')])
+def test_ros_path_and_engine_score_identically(processes, tmp_path, robots, shuffle):
+    """With 3 robots repositioned at the same steps, the simulator applies the requests in robot
+    id order whatever order they arrive in, as the engine does."""
     w = weights()
-    expected = evaluate_fixed(w, SEED, 1, REPEATS, shuffle=shuffle, eval_seconds=5.0)['scores']
-    sim = [sys.executable, '-m', 'arena_sim.sim_node', '--ros-args', '-p', 'robots:=1',
+    expected = evaluate_fixed(w, SEED, robots, REPEATS, shuffle=shuffle,
+                              eval_seconds=5.0)['scores']
+    sim = [sys.executable, '-m', 'arena_sim.sim_node', '--ros-args', '-p', f'robots:={robots}',
            '-p', f'seed:={SEED}']
-    robot = [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args', '-p', 'robot_id:=0',
-             '-p', 'robots:=1', '-p', 'mode:=test', '-p', f'test_repeats:={REPEATS}',
-             '-p', 'eval_seconds:=5.0', '-p', f'shuffle:={shuffle}', '-p', f'seed:={SEED}',
-             '-p', 'test_weights:=[' + ','.join(repr(float(x)) for x in w) + ']',
-             '-p', f'state_dir:={tmp_path}', '-r', '__ns:=/robot_0']
     processes.start(sim, log_path=str(tmp_path / 'sim.log'))
-    processes.start(robot, log_path=str(tmp_path / 'robot.log'))
-    csv_path = tmp_path / 'evaluations_robot_0.csv'
-    deadline = time.time() + 90
-    rows = []
-    while time.time() < deadline:
-        if csv_path.exists():
-            rows = csv_path.read_text().strip().splitlines()[1:]
-            if len(rows) >= REPEATS:
-                break
+    for r in range(robots):
+        robot = [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args',
+                 '-p', f'robot_id:={r}', '-p', f'robots:={robots}', '-p', 'mode:=test',
+                 '-p', f'test_repeats:={REPEATS}', '-p', 'eval_seconds:=5.0',
+                 '-p', f'shuffle:={shuffle}', '-p', f'seed:={SEED}',
+                 '-p', 'test_weights:=[' + ','.join(repr(float(x)) for x in w) + ']',
+                 '-p', f'state_dir:={tmp_path}', '-r', f'__ns:=/robot_{r}']
+        processes.start(robot, log_path=str(tmp_path / f'robot_{r}.log'))
+    deadline = time.time() + 120
+    got = {}
+    while time.time() < deadline and len(got) < robots:
+        for r in range(robots):
+            path = tmp_path / f'evaluations_robot_{r}.csv'
+            if path.exists():
+                rows = path.read_text().strip().splitlines()[1:]
+                if len(rows) >= REPEATS:
+                    got[r] = [float(x.split(',')[-1]) for x in rows[:REPEATS]]
         time.sleep(0.2)
-    got = [float(r.split(',')[-1]) for r in rows]
-    assert len(got) == REPEATS, (tmp_path / 'robot.log').read_text()[-2000:]
-    assert got == [s[0] for s in expected]
+    assert len(got) == robots, (tmp_path / 'robot_0.log').read_text()[-2000:]
+    for r in range(robots):
+        assert got[r] == [row[r] for row in expected], r

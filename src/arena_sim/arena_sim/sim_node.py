@@ -135,6 +135,7 @@ class ArenaSim(Node):
         self.last_cmd_wall = np.full(n, time.monotonic())  # realtime: wall time of latest command
         self.stale_commands = 0
         self.invalid_commands = 0
+        self.pending_teleports = set()
         # non_finite_cmd_vel, future_cmd_vel (stale commands are counted apart: they are normal
         # after a step_timeout)
         self.rejections = RejectionLog(rej_file or None, node='arena_sim')
@@ -232,6 +233,7 @@ class ArenaSim(Node):
             return
         cmd = self.cmd.copy()
         cmd[~self.live] = 0.0
+        self.apply_teleports()
         self.world.step(cmd)
         self.sense()
         self.answered[:] = False
@@ -356,17 +358,18 @@ class ArenaSim(Node):
             res.success = False
             res.message = f'unknown robot_id {i} (robots are 0..{self.n - 1})'
             return res
-        try:
-            self.world.teleport_random(i, self.teleport_rngs[i])
-        except Exception as e:  # noqa: BLE001 - e.g. arena too crowded
-            res.success = False
-            res.message = f'teleport failed: {e}'
-            return res
-        x, y, th = self.world.poses()[i]
-        self.poses = self.world.poses()
-        res.success, res.message = True, ''
-        res.x, res.y, res.theta = float(x), float(y), float(th)
+        self.pending_teleports.add(i)      # applied before the next step, in robot id order
+        res.success, res.message = True, 'applied before the next step'
         return res
+
+    def apply_teleports(self):
+        for i in sorted(self.pending_teleports):
+            if self.world.active[i]:
+                try:
+                    self.world.teleport_random(i, self.teleport_rngs[i])
+                except RuntimeError as e:        # arena too crowded: the robot stays
+                    self.get_logger().warning(f'robot_{i}: teleport failed: {e}')
+        self.pending_teleports.clear()
 
     def on_set_active(self, req, res):
         ids = [int(i) for i in req.robot_ids]

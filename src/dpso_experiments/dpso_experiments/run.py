@@ -16,7 +16,8 @@ DEFAULTS = dict(robots=10, particles=10, iterations=10, eval_seconds=30.0, shuff
                 neighborhood='lbest', radius=1.2, shuffle='reposition', seed=0, out='results/run',
                 skip_final=False, final_select_repeats=5, final_test_repeats=40,
                 occlusion=False, relpos_max_range=5.0, mode='lockstep', realtime_factor=1.0,
-                step_timeout=1.0, on_child_exit='stop', timeout=3600.0, stagger=0.0)
+                step_timeout=1.0, on_child_exit='stop', timeout=3600.0, stagger=0.0,
+                clock_every=16)
 
 
 def parse_args(argv=None):

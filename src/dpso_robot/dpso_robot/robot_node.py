@@ -73,7 +73,9 @@ class RobotNode(Node):
         p = {n: self.get_parameter(n).value for n in self.PARAMS}
         self.p = p
         self.rid = int(p['robot_id'])
-        self.assignment = assign_particles(int(p['robots']), int(p['swarm_size']))
+        # the particles each robot manages (learning only; a test evaluates one fixed controller)
+        self.assignment = (assign_particles(int(p['robots']), int(p['swarm_size']))
+                           if p['mode'] == 'learn' else [[] for _ in range(int(p['robots']))])
         self.owner_of = {pid: r for r, pids in enumerate(self.assignment) for pid in pids}
         self.rejected = {}
         self._rejections_path = None
