@@ -26,6 +26,7 @@ class SwarmMonitor(Node):
         self.bests = {}                # iteration -> {particle: (performance, count, position)}
         self.positions = {}            # iteration -> {particle: position evaluated as 'new'}
         self.status = {}               # robot -> LearningStatus
+        self.callbacks = 0             # messages handled (lets the caller drain its queue)
         self.senders = {}              # robot -> set of robots whose bests it could have heard
         self.phase_sim = {}            # phase -> latest sim time seen [s] (each phase restarts)
         self.create_subscription(EvaluationRecord, '/swarm/evaluations', self.on_eval,
@@ -49,6 +50,7 @@ class SwarmMonitor(Node):
         return t
 
     def on_eval(self, m):
+        self.callbacks += 1
         kind = KIND_NAME.get(m.kind, '?')
         if kind == 'fixed' and self.phase == 'learn':
             kind = 'select'
@@ -61,6 +63,7 @@ class SwarmMonitor(Node):
             self.positions.setdefault(m.iteration, {})[m.particle_id] = np.array(m.weights)
 
     def on_best(self, m):
+        self.callbacks += 1
         # the robots' own rule (validation.py), the iteration window being the planned run
         bad = validation.check_particle_best(
             m.robot_id, m.particle_id, m.iteration, m.position, m.performance, m.evaluations,
@@ -76,6 +79,7 @@ class SwarmMonitor(Node):
             m.performance, m.evaluations, np.array(m.position))
 
     def on_status(self, m):
+        self.callbacks += 1
         self._stamp(m.header)
         self.status[m.robot_id] = m
 

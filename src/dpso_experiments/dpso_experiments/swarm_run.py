@@ -33,6 +33,7 @@ def ros_args(params):
     return out
 
 
+LAST_BESTS_GRACE = 5.0   # [s] of wall time to wait for the last iteration's bests
 STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
 
 
@@ -101,11 +102,17 @@ class SwarmRun:
         arguments (a robot resumes from its checkpoint, the simulator starts again at sim time
         0 and the robots take it as a new time base); with stop the run ends (exit code 3)."""
         deadline = self.wall0 + self.o.timeout
+        m, shown = self.monitor, 0.0
         while not done():
             self.executor.spin_once(timeout_sec=0.1)
-            for _ in range(500):            # drain what is queued before doing anything else
+            while True:                     # drain what is queued before doing anything else
+                before = m.callbacks
                 self.executor.spin_once(timeout_sec=0.0)
-            progress()
+                if m.callbacks == before:
+                    break
+            if time.monotonic() - shown > 0.5:
+                progress()
+                shown = time.monotonic()
             if self.interrupted:
                 raise KeyboardInterrupt
             if time.monotonic() > deadline:
@@ -145,8 +152,17 @@ class SwarmRun:
                                     f"sim {m.sim_seconds:.0f}s", refresh=False)
             bar.update(m.count('learn') - bar.n)
         names = {f'robot_{r}' for r in range(o.robots)}
-        self.wait(lambda: m.done_robots() >= o.robots and m.count('learn') >= total,
-                  progress, names)
+        finished = []
+
+        def done():
+            if m.done_robots() < o.robots or m.count('learn') < total:
+                return False
+            # the last iteration's bests may still be on their way: wait for them (a few s)
+            if not finished:
+                finished.append(time.monotonic())
+            complete = len(m.bests.get(o.iterations, {})) >= o.particles
+            return complete or time.monotonic() - finished[0] > LAST_BESTS_GRACE
+        self.wait(done, progress, names)
         bar.close()
         self.procs.stop()
 
