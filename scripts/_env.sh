@@ -13,10 +13,14 @@ _die() { echo "[setup] error: $*" >&2; exit 1; }
 _hash() { sha1sum "$@" 2>/dev/null | sha1sum | cut -c1-16; }
 
 _pick_python() {
-  local c
-  for c in "${DPSO_PYTHON:-}" python3 python3.12 python3.11 python3.13 python3.10; do
-    [ -n "$c" ] && command -v "$c" >/dev/null 2>&1 || continue
-    if "$c" -c 'import sys; sys.exit(0 if (3, 10) <= sys.version_info[:2] <= (3, 13) else 1)' 2>/dev/null; then
+  local c ok='import sys; sys.exit(0 if (3, 10) <= sys.version_info[:2] <= (3, 13) else 1)'
+  if [ -n "${DPSO_PYTHON:-}" ]; then      # asked for one: that one or a clear error
+    "$DPSO_PYTHON" -c "$ok" 2>/dev/null && { echo "$DPSO_PYTHON"; return 0; }
+    _die "DPSO_PYTHON=$DPSO_PYTHON is not a working Python 3.10 to 3.13."
+  fi
+  for c in python3 python3.12 python3.11 python3.13 python3.10; do
+    command -v "$c" >/dev/null 2>&1 || continue
+    if "$c" -c "$ok" 2>/dev/null; then
       echo "$c"; return 0
     fi
   done
