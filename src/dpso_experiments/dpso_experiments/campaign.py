@@ -5,9 +5,10 @@ import json
 import os
 import signal
 import sys
-import tempfile
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
+from dpso_robot.state import write_json_atomic
+
 from .engine import RunConfig, run_learning
 
 
@@ -65,20 +66,8 @@ def run_path(out, condition, seed):
 
 
 def _write_atomic(path, obj):
-    d = os.path.dirname(path)
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, prefix='.tmp-', suffix='.json')
-    try:
-        with os.fdopen(fd, 'w') as f:
-            json.dump(obj, f, separators=(',', ':'))
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)          # mkstemp makes 0600; these are shareable data files
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    write_json_atomic(path, obj, indent=None, allow_nan=True)
 
 
 def load_run(path, cfg=None):

@@ -36,18 +36,19 @@ def _fsync_dir(directory):
         os.close(fd)
 
 
-def save_state(path, learner_dict):
+def _write_text_atomic(path, text, keep_prev=False):
+    """Crash-safe write: temp file in the same directory, fsync, rename, fsync the directory.
+    keep_prev: the current file, if it verifies, becomes <path>.prev first."""
     path = os.fspath(path)
     directory = os.path.dirname(os.path.abspath(path))
-    doc = {'format': FORMAT, 'sha256': _digest(learner_dict), 'payload': learner_dict}
-    text = json.dumps(doc, indent=1, allow_nan=False)
     fd, tmp = tempfile.mkstemp(dir=directory, prefix=os.path.basename(path) + '.', suffix='.tmp')
     try:
         with os.fdopen(fd, 'w', encoding='utf-8') as f:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
-        if os.path.exists(path):
+        os.chmod(tmp, 0o644)          # mkstemp makes 0600; these are files a person reads
+        if keep_prev and os.path.exists(path):
             try:
                 load_state(path)
                 os.replace(path, path + '.prev')
@@ -61,27 +62,18 @@ def save_state(path, learner_dict):
     _fsync_dir(directory)
 
 
+def save_state(path, learner_dict):
+    doc = {'format': FORMAT, 'sha256': _digest(learner_dict), 'payload': learner_dict}
+    _write_text_atomic(path, json.dumps(doc, indent=1, allow_nan=False), keep_prev=True)
+
+
 def _no_constant(name):
     raise ValueError(f'{name} is not allowed in a state file')
 
 
-def write_json_atomic(path, obj):
+def write_json_atomic(path, obj, indent=1, allow_nan=False):
     """Any JSON document, written the same crash-safe way (temp file, fsync, rename)."""
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    text = json.dumps(obj, indent=1, allow_nan=False)
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=os.path.basename(path) + '.', suffix='.tmp')
-    try:
-        with os.fdopen(fd, 'w', encoding='utf-8') as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(directory)
+    _write_text_atomic(path, json.dumps(obj, indent=indent, allow_nan=allow_nan))
 
 
 def load_state(path):
