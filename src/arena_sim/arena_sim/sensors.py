@@ -96,5 +96,5 @@ class IrModel:
         r = np.maximum(1.0 - d / self.range, 0.0)             # d = inf -> 0
         u = rng.uniform(-1.0, 1.0, size=r.shape)
         r += self.noise * (1.0 - r) * u
-        np.clip(r, 0.0, 1.0, out=r)
+        np.minimum(np.maximum(r, 0.0, out=r), 1.0, out=r)    # = np.clip, less overhead
         return round_float32(r)

@@ -41,6 +41,8 @@ import pymunk.batch as batch
 
 from .sensors import IrModel
 
+_EPS = np.finfo(np.float64).eps
+
 DS_HEADINGS_DEG = (129.2, 76.8, 42.9, 13.3, -13.3, -42.9, -76.8, -129.2, 180.0)
 
 
@@ -149,13 +151,16 @@ class World:
         if not np.all(np.isfinite(cmd)):
             raise ValueError('wheel_cmd must be finite')
         slip = self.rng.uniform(-c.slip_noise, c.slip_noise, size=(self.n, 2))
-        wheels = np.clip(cmd, -c.max_wheel_speed, c.max_wheel_speed) * (1.0 + slip)
+        m = c.max_wheel_speed     # np.minimum/np.maximum: np.clip's value, less overhead
+        wheels = np.minimum(np.maximum(cmd, -m), m) * (1.0 + slip)
         wheels[~self._active] = 0.0
         self._wheels = wheels
         v = 0.5 * (wheels[:, 0] + wheels[:, 1])
         om = (wheels[:, 1] - wheels[:, 0]) / c.axle_length
         half = 0.5 * c.control_dt * om
-        speed = v * np.sinc(half / math.pi)          # chord speed of the arc
+        x = math.pi * (half / math.pi)      # sinc(half / pi) as np.sinc computes it
+        x = np.where(x, x, _EPS)
+        speed = v * (np.sin(x) / x)               # chord speed of the arc
         head = self._pose[:, 2] + half
         # velocities of all bodies in the space's order (the static body's stay 0), set and
         # read back in one call each (pymunk.batch), not body by body

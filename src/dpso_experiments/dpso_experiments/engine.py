@@ -148,6 +148,7 @@ def _simulate(schedules, world, teleports, dt, relpos=None, on_events=None, posi
     ir_readings, wheel_speeds, step = world.ir_readings, world.wheel_speeds, world.step
     on_readings = st.on_readings
     pos_every = max(1, int(round(1.0 / dt)))
+    sent = np.empty((len(schedules), 2))
     started = False
     while not st.done():
         if relpos is not None:
@@ -166,7 +167,8 @@ def _simulate(schedules, world, teleports, dt, relpos=None, on_events=None, posi
             world.teleport_random(i, teleports[i])
         if positions is not None and world.step_count % pos_every == 0:
             positions.append([world.time, world.poses()[:, :2].round(4).tolist()])
-        step(np.column_stack(command_round_trip(cmd[:, 0], cmd[:, 1])))
+        sent[:, 0], sent[:, 1] = command_round_trip(cmd[:, 0], cmd[:, 1])
+        step(sent)
     return st
 
 

@@ -40,7 +40,7 @@ class PerformanceAccumulator:
         # both terms are >= 0 already: only the cap at 1 is needed
         self._speed += np.minimum((np.abs(v[:, 0]) + np.abs(v[:, 1])) * s, 1.0)
         self._turn += np.minimum(np.abs(v[:, 0] - v[:, 1]) * s, 1.0)
-        self._ir += np.clip(ir, 0.0, 1.0)
+        self._ir += np.minimum(np.maximum(ir, 0.0), 1.0)    # = np.clip, less overhead
         self.steps += 1
 
     def terms(self):
