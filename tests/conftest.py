@@ -31,6 +31,16 @@ class Processes:
         self.procs.append(p)
         return p
 
+    def read_until(self, p, marker, max_lines=50):
+        """Output of a process started with stdout=PIPE, text=True, up to the line holding
+        `marker` (or max_lines lines)."""
+        lines = []
+        for line in p.stdout:
+            lines.append(line)
+            if marker in line or len(lines) > max_lines:
+                break
+        return ''.join(lines)
+
     def kill(self, p, sig=signal.SIGKILL):
         try:
             os.killpg(p.pid, sig)

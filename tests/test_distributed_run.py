@@ -77,11 +77,6 @@ def test_a_restarted_robot_resumes_from_its_own_checkpoint(lbest_run, processes)
            '-p', f'robots:={ROBOTS}', '-p', f'swarm_size:={ROBOTS}', '-p', 'iterations:=3',
            '-p', f'state_dir:={out / "state"}', '-r', '__ns:=/robot_2']
     p = processes.start(exe, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines = []
-    for line in p.stdout:
-        lines.append(line)
-        if 'resumed from checkpoint' in line or len(lines) > 50:
-            break
-    text = ''.join(lines)
+    text = processes.read_until(p, 'resumed from checkpoint')
     assert f"resumed from checkpoint at iteration {saved['learner']['iteration']}" in text, text
     assert saved['learner']['iteration'] == 3

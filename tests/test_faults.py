@@ -204,12 +204,7 @@ def test_corrupt_checkpoint_is_reported_and_the_previous_one_used(tmp_path, proc
            '-p', 'robots:=2', '-p', 'swarm_size:=2', '-p', 'iterations:=3',
            '-p', f'state_dir:={state}', '-r', '__ns:=/robot_0']
     p = processes.start(exe, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines = []
-    for line in p.stdout:
-        lines.append(line)
-        if 'resumed from checkpoint' in line or len(lines) > 50:
-            break
-    text = ''.join(lines)
+    text = processes.read_until(p, 'resumed from checkpoint')
     assert 'ERROR' in text and 'checkpoint rejected' in text and 'not valid JSON' in text, text
     assert 'falling back to the previous good checkpoint' in text, text
     assert 'resumed from checkpoint at iteration 1' in text, text

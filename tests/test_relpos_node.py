@@ -7,6 +7,8 @@ import time
 import numpy as np
 import pytest
 
+from dpso_experiments.swarm_run import ros_args
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RELPOS = os.path.join(ROOT, 'install', 'relpos_emulator', 'lib', 'relpos_emulator',
                       'relpos_emulator')
@@ -86,9 +88,7 @@ def feeder_factory(ros_env, monkeypatch):
 
 
 def start_relpos(processes, tmp_path, **params):
-    args = [RELPOS, '--ros-args']
-    for k, v in params.items():
-        args += ['-p', f'{k}:={v}']
+    args = [RELPOS] + ros_args(params)
     return processes.start(args, log_path=str(tmp_path / 'relpos.log'))
 
 

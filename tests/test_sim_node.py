@@ -9,6 +9,8 @@ import time
 import numpy as np
 import pytest
 
+from dpso_experiments.swarm_run import ros_args
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SIM = os.path.join(ROOT, 'install', 'arena_sim', 'lib', 'arena_sim', 'arena_sim')
 DT_NS = 64_000_000
@@ -124,9 +126,7 @@ def agent_factory(ros_env, monkeypatch):
 
 
 def start_sim(processes, tmp_path, **params):
-    args = [SIM, '--ros-args']
-    for k, v in params.items():
-        args += ['-p', f'{k}:={v}']
+    args = [SIM] + ros_args(params)
     return processes.start(args, log_path=str(tmp_path / 'arena_sim.log'))
 
 

@@ -7,8 +7,6 @@ carrying the same stamp and a constant body twist (``linear`` [m/s], ``angular``
 """
 from __future__ import annotations
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -17,7 +15,7 @@ from geometry_msgs.msg import TwistStamped
 
 from dpso_interfaces.msg import IrProximity
 
-from dpso_robot.spin import make_executor, spin
+from dpso_robot.spin import run_node
 
 
 class EchoRobot(Node):
@@ -49,17 +47,7 @@ class EchoRobot(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = EchoRobot()
-        spin(node, make_executor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(EchoRobot, args)
 
 
 if __name__ == '__main__':

@@ -38,8 +38,7 @@ import time
 import numpy as np
 import rclpy
 from dpso_robot import seeds
-from dpso_robot.spin import make_executor, spin
-from rclpy.executors import ExternalShutdownException
+from dpso_robot.spin import run_node
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -397,18 +396,7 @@ class ArenaSim(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ArenaSim()
-        spin(node, make_executor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.rejections.write(force=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(ArenaSim, args, on_exit=lambda n: n.rejections.write(force=True))
 
 
 if __name__ == '__main__':

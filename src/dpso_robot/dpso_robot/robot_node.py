@@ -11,10 +11,8 @@ import os
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -27,7 +25,7 @@ from .agent import Agent, AgentConfig, FixedSchedule
 from .learner import BestRecord, RobotLearner, assign_particles
 from .pso import PsoParams
 from .state import load_latest_good, save_state, write_json_atomic
-from .spin import spin
+from .spin import run_node
 from .stepper import SwarmStepper
 
 KIND_CODE = {'new': 0, 'best': 1, 'select': 2, 'fixed': 2}
@@ -346,18 +344,7 @@ class RobotNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RobotNode()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.write_rejections(force=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(RobotNode, args, on_exit=lambda n: n.write_rejections(force=True))
 
 
 if __name__ == '__main__':

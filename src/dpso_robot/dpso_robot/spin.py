@@ -8,7 +8,8 @@ DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor."""
 import os
 
 import rclpy
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
 
 
 def make_executor():
@@ -33,3 +34,21 @@ def spin(node, executor=None):
             executor.spin_once(timeout_sec=0.2)
     finally:
         executor.remove_node(node)
+
+
+def run_node(make_node, args=None, on_exit=None):
+    """main() of every node, the Jazzy shutdown pattern: init, spin until Ctrl-C or shutdown,
+    then on_exit(node) (e.g. a last write of its counters), destroy the node, shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            if on_exit is not None:
+                on_exit(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
