@@ -100,3 +100,17 @@ def test_ann_step_pure_and_out():
     ann_step(W, ir, out, out=out)     # in place on prev is allowed
     assert np.allclose(out, s)
     assert np.allclose(wheel_speeds(np.array([[0.0, 1.0]]), 0.25), [[-0.25, 0.25]])
+
+
+def test_small_and_batched_logistic_give_the_same_bits():
+    """A robot node (one controller, libm's exp) and the batched engine (scipy's expit) must
+    compute the same outputs to the bit, or the ROS path and the engine drift apart."""
+    rng = np.random.default_rng(5)
+    w = rng.normal(0, 2, (64, 24))
+    w[32:] *= 100                                # huge weights: saturated and overflowing
+    ir = rng.uniform(0, 1, (64, 9))
+    prev = rng.uniform(0, 1, (64, 2))
+    batched = ann_step(w, ir, prev)
+    one_by_one = np.vstack([ann_step(w[i:i + 1], ir[i:i + 1], prev[i:i + 1]) for i in range(64)])
+    assert np.array_equal(batched, one_by_one)
+    assert np.any(batched == 0.0) and np.any(batched == 1.0)   # the tails were exercised

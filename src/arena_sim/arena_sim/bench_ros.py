@@ -96,14 +96,29 @@ def run(seconds=20.0, robots=10, seed=0, startup_wait=60.0, domain=None, log_dir
             raise RuntimeError('lockstep never started (no /clock beyond 0)')
         spin_for(0.5)                               # skip start-up transients
         i0 = len(samples) - 1
+        cpu0 = [cpu_seconds(p.pid) for p in procs]
         spin_for(seconds)
+        cpu1 = [cpu_seconds(p.pid) for p in procs]
         w0, s0 = samples[i0]
         w1, s1 = samples[-1]
-        return {'sim_s': s1 - s0, 'wall_s': w1 - w0, 'steps': len(samples) - 1 - i0,
-                'rtf': (s1 - s0) / max(w1 - w0, 1e-9), 'domain': domain, 'robots': robots}
+        steps = max(len(samples) - 1 - i0, 1)
+        cpu = [(b - a) / steps for a, b in zip(cpu0, cpu1)]
+        return {'sim_s': s1 - s0, 'wall_s': w1 - w0, 'steps': steps,
+                'rtf': (s1 - s0) / max(w1 - w0, 1e-9), 'domain': domain, 'robots': robots,
+                'sim_cpu_per_step': cpu[0], 'robot_cpu_per_step': sum(cpu[1:]) / robots}
     finally:
         _stop(procs)
         rclpy.try_shutdown(context=ctx)
+
+
+def cpu_seconds(pid):
+    """User + system CPU time of a process [s] (0 when it is gone)."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            fields = f.read().rpartition(')')[2].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def make_executor_for(ctx):
@@ -126,6 +141,9 @@ def main(argv=None):
     print(f"robots: {r['robots']} (+{r['robots']} echo-robot processes), domain {r['domain']}")
     print(f"steps: {r['steps']}  sim_s: {r['sim_s']:.3f}  wall_s: {r['wall_s']:.3f}")
     print(f"steps_per_second: {r['steps'] / max(r['wall_s'], 1e-9):.1f}")
+    print(f"cpu_per_step: simulator {1e3 * r['sim_cpu_per_step']:.2f} ms, "
+          f"each robot {1e3 * r['robot_cpu_per_step']:.2f} ms "
+          f"(load average {os.getloadavg()[0]:.1f})")
     print(f"ros_realtime_factor: {r['rtf']:.3f} x")
 
 

@@ -6,6 +6,8 @@ Per robot ``i`` (namespace ``robot_<i>``, relative names):
 * publishes ``robot_<i>/ir_proximity`` (dpso_interfaces/IrProximity) and ``robot_<i>/joint_states``
   (sensor_msgs/JointState, wheel joint velocities [rad/s]) every control step, sensor-data QoS
   (best effort, keep last 5), ``header.stamp`` = sim time at which the readings were taken;
+  joint_states only while someone subscribes (checked every 0.5 wall s: the robot node does not,
+  a recorder does);
 * subscribes ``robot_<i>/cmd_vel`` (geometry_msgs/TwistStamped, reliable, keep last 10).
 
 Global: ``/clock`` (rosgraph_msgs/Clock, reliable keep last 10, which best-effort clock subscribers
@@ -22,7 +24,7 @@ Modes
 step k's readings with a cmd_vel stamped with step k's stamp (event driven, from the cmd_vel
 callback).  A robot that has not answered after ``step_timeout`` wall seconds is marked silent
 (logged), treated as stopped (0, 0) and no longer waited for, until it sends a command again.  At
-startup step 0's readings are re-published every 0.5 s until every active robot has answered (or
+startup step 0's readings are re-published every 0.1 s until every active robot has answered (or
 ``startup_timeout``).  When no active robot is live the simulation pauses and re-publishes the
 current readings every 0.5 s until one answers.  Commands stamped with an earlier step are counted
 and ignored (but show that a silent robot is alive again).
@@ -67,7 +69,9 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # loses no step (a lost step is a lost relative-positioning round)
 POSES_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 WHEEL_JOINTS = ['left_wheel_joint', 'right_wheel_joint']
-REPUBLISH_PERIOD = 0.5      # wall s between re-publications while waiting at startup / paused
+REPUBLISH_PERIOD = 0.5      # wall s between re-publications while paused
+STARTUP_REPUBLISH = 0.1     # wall s between re-publications of step 0 (a robot that has just
+                            # matched answers within this)
 WATCHDOG_PERIOD = 0.025     # wall s of the timeout timer (lockstep)
 
 
@@ -199,8 +203,10 @@ class ArenaSim(Node):
 
         self.wall0 = time.monotonic()
         self.log_wall, self.log_step = self.wall0, 0
+        self.js_listened = [True] * n   # joint_states subscribed (refresh_listeners)
         self.sense()            # step 0's readings, computed once (re-publishing sends the same)
         self.publish_step(force=True)
+        self.create_timer(REPUBLISH_PERIOD, self.refresh_listeners)
         self.step_wall = time.monotonic()
         self.last_republish = self.step_wall
 
@@ -243,14 +249,18 @@ class ArenaSim(Node):
         joint = wheel_to_joint_velocity(self.wheels, self.cfg.wheel_radius)
         prox = self.readings.astype(np.float32)
         for i in range(self.n):
-            js = self.js_msgs[i]
-            js.header.stamp = stamp
-            js.velocity = array.array('d', joint[i].tobytes())
-            self.js_pubs[i].publish(js)
+            if force or self.js_listened[i]:
+                js = self.js_msgs[i]
+                js.header.stamp = stamp
+                js.velocity = array.array('d', joint[i].tobytes())
+                self.js_pubs[i].publish(js)
             ir = self.ir_msgs[i]
             ir.header.stamp = stamp
             ir.proximity = array.array('f', prox[i].tobytes())
             self.ir_pubs[i].publish(ir)
+
+    def refresh_listeners(self):
+        self.js_listened = [p.get_subscription_count() > 0 for p in self.js_pubs]
 
     def republish_readings(self, which=None):
         stamp = self.stamp
@@ -341,17 +351,20 @@ class ArenaSim(Node):
 
     def recorder_ready(self):
         """With wait_for_recorder: the recorder has matched every publisher of the run's streams
-        and this node's sensor publishers reach it too (the robot and the recorder), for one
-        re-publication period already (the publishers' side of a match can lag the recorder's)."""
+        and this node's sensor publishers reach it too (IR: the robot and the recorder; joint
+        states: the recorder), for one re-publication period already (the publishers' side of a
+        match can lag the recorder's)."""
         if not self.wait_for_recorder:
             return True
         if not (self.recorder_needs <= self.recorder_matched and all(
-                p.get_subscription_count() >= 2 for p in self.ir_pubs + self.js_pubs)):
+                p.get_subscription_count() >= 2 for p in self.ir_pubs) and all(
+                p.get_subscription_count() >= 1 for p in self.js_pubs)):
             self.recorder_since = None
             return False
         now = time.monotonic()
         if self.recorder_since is None:
             self.recorder_since = now
+        self.refresh_listeners()
         return now - self.recorder_since >= REPUBLISH_PERIOD
 
     def start(self, why):
@@ -371,7 +384,7 @@ class ArenaSim(Node):
                 self.get_logger().warning(
                     f'startup_timeout: starting without robots {missing.tolist()}')
                 self.start('startup_timeout')
-            elif now - self.last_republish >= REPUBLISH_PERIOD:
+            elif now - self.last_republish >= STARTUP_REPUBLISH:
                 self.republish_readings()
                 self.last_republish = now
             return

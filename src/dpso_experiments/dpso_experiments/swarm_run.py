@@ -1,6 +1,7 @@
 """The phases of a distributed run: learning, then the end protocol (Sec. 3.1): selection of
 the best candidate (5 runs each), 40 runs of it alone, 40 runs with the whole team running it."""
 import csv
+import gc
 import json
 import os
 import shutil
@@ -9,13 +10,14 @@ import time
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
 from dpso_robot import seeds
 from dpso_robot.signing import provision_run
+from dpso_robot.spin import make_executor
 
 from . import pose_log, trajectories
 from .monitor import SwarmMonitor
@@ -42,6 +44,7 @@ LAST_BESTS_GRACE = 5.0   # [s] of wall time to wait for the last iteration's bes
 STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
 LOCKSTEP_WAIT = 2.0  # [wall s] a robot holds a reading for relative positions / bests
 RECORD_SETTLE = 0.5  # [s] of wall time a phase's last messages get to reach the recorder
+CHECK_PERIOD = 0.1   # [s] of wall time between checks of progress, children and the end
 
 
 class ChildFailed(Exception):
@@ -120,14 +123,21 @@ class SwarmRun:
         arguments (a robot resumes from its checkpoint, the simulator starts again at sim time
         0 and the robots take it as a new time base); with stop the run ends (exit code 3)."""
         deadline = self.wall0 + self.o.timeout
-        m, shown = self.monitor, 0.0
-        while not done():
-            self.executor.spin_once(timeout_sec=0.1)
+        m, shown, checked = self.monitor, 0.0, 0.0
+        while True:
+            # messages (true poses every control step) one by one; everything else at most
+            # every CHECK_PERIOD, so the orchestrator costs the lockstep next to nothing
+            self.executor.spin_once(timeout_sec=CHECK_PERIOD)
+            if time.monotonic() - checked < CHECK_PERIOD:
+                continue
+            checked = time.monotonic()
             while True:                     # drain what is queued before doing anything else
                 before = m.callbacks
                 self.executor.spin_once(timeout_sec=0.0)
                 if m.callbacks == before:
                     break
+            if done():
+                return
             if time.monotonic() - shown > 0.5:
                 progress()
                 shown = time.monotonic()
@@ -236,10 +246,11 @@ class SwarmRun:
         self.monitor = SwarmMonitor(o.robots, o.particles, iterations=o.iterations,
                                     key_dir=self.key_dir, run_nonce=self.run_nonce,
                                     max_records=2 * per_robot)   # a restart may redo some
-        self.executor = SingleThreadedExecutor()
+        self.executor = make_executor()     # the EventsExecutor: poses arrive every step
         self.executor.add_node(self.monitor)
         self.poses = pose_log.PoseLog()
         pose_log.subscribe(self.monitor, self.poses, lambda: self.monitor.phase)
+        gc.freeze()     # modules and set-up live for the whole run: the collector skips them
         code, status, final = 0, 'completed', None
         try:
             if self.o.record:
@@ -318,6 +329,16 @@ class SwarmRun:
         out['monitor'] = dict(sorted(self.monitor.rejected.items()))
         return out
 
+    def _timing(self):
+        """startup_seconds: wall s from scripts/run's start to the first simulated step;
+        learning_realtime_factor: sim s per wall s of the learning phase from that step on."""
+        t = self.poses.timing('learn')
+        if t is None:
+            return dict(startup_seconds=None, learning_realtime_factor=None)
+        first, sim, wall = t
+        return dict(startup_seconds=first - self.wall0,
+                    learning_realtime_factor=sim / wall if wall > 0 else None)
+
     def write_outputs(self, status, final):
         m, o = self.monitor, self.o
         hist = m.history()
@@ -333,6 +354,7 @@ class SwarmRun:
             evaluations=len(m.evaluations),
             restarts=dict(sorted(self.restarts.items())),
             rejected=self._rejections())
+        summary.update(self._timing())
         if final is not None:
             summary['best_weights'] = final['best_weights']
         with open(os.path.join(self.out, 'summary.json'), 'w') as f:

@@ -9,8 +9,21 @@ Inputs: IR readings in [0, 1] (ds0..ds8 order), bias input 1, previous
 outputs = previous sigmoid values (0.5 at the start of an evaluation).
 Wheel speed = max_speed * (2 s - 1) in m/s.
 """
+import math
+
 import numpy as np
-from scipy.special import expit
+
+_expit = None           # scipy.special.expit, imported on first batched use (it costs a robot
+SMALL_BATCH = 8         # process 0.3 s of start-up); up to this many robots: libm, bit-identical
+
+
+def _logistic(v):
+    """1 / (1 + exp(-v)) with libm's exp: the same bits as scipy.special.expit (checked on 6
+    million values across [-800, 800], the infinities and NaN)."""
+    try:
+        return 1.0 / (1.0 + math.exp(-v))
+    except OverflowError:           # exp(-v) beyond the largest double: expit gives 0.0
+        return 0.0
 
 MAX_WHEEL_SPEED = 0.25  # m/s (paper: 25 cm/s)
 NUM_SENSORS = 9
@@ -42,7 +55,15 @@ def ann_step(weights, ir, prev, out=None):
     right += weights[:, 23] * pr
     act[:, 0] = left
     act[:, 1] = right
-    return expit(act, out=act)  # overflow-safe logistic
+    if n <= SMALL_BATCH:                    # a robot node: no numpy ufunc overhead, no scipy
+        flat = act.reshape(-1)
+        for i, v in enumerate(flat.tolist()):
+            flat[i] = _logistic(v)
+        return act
+    global _expit
+    if _expit is None:
+        from scipy.special import expit as _expit
+    return _expit(act, out=act)  # overflow-safe logistic
 
 
 def wheel_speeds(outputs, max_speed=MAX_WHEEL_SPEED):

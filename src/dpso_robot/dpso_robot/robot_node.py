@@ -4,8 +4,10 @@ Thin glue around the pure modules: readings in -> SwarmStepper (n = 1) -> wheel 
 agent events -> particle bests broadcast, evaluation records, checkpoints. What it sends on the
 swarm channel it signs, what it hears it verifies (signing.py, docs/SECURITY.md); its logs are
 written off the control path (background.py); its health goes to /diagnostics. It talks only to a
-driver's topics (ir_proximity, joint_states, cmd_vel, relative_positions) and to the swarm
-channel, so the simulator and real Khepera III drivers are interchangeable (docs/DRIVER.md).
+driver's topics (ir_proximity, cmd_vel and, for Models A and B, relative_positions) and to the
+swarm channel, so the simulator and real Khepera III drivers are interchangeable
+(docs/DRIVER.md). It subscribes to nothing it does not use: the score comes from the commanded
+speeds, so wheel encoders (joint_states) are for odometry and bags, not for this node.
 """
 import os
 import time
@@ -16,7 +18,6 @@ from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
 from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, ParticleBest,
                                  RelativePositions)
@@ -58,7 +59,6 @@ class RobotNode(Node):
         'control_dt': (0.064, 'expected interval of the IR readings [s]'),
         'max_speed': (0.25, 'wheel speed cap [m/s]'),
         'axle_length': (diff_drive.AXLE_LENGTH, 'wheel separation [m]'),
-        'wheel_radius': (diff_drive.WHEEL_RADIUS, 'wheel radius [m]'),
         'state_dir': ('', 'directory for checkpoints and the evaluation log ("" = none)'),
         'mode': ('learn', "'learn' (PSO) or 'test' (evaluate test_weights repeatedly)"),
         'test_weights': ([0.0] * 24, "the 24 weights evaluated in 'test' mode"),
@@ -129,15 +129,15 @@ class RobotNode(Node):
         self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best,
                                  qos.SWARM_SUB)
         self.create_subscription(IrProximity, 'ir_proximity', self.on_ir, qos.SENSOR_SUB)
-        self.create_subscription(JointState, 'joint_states', self.on_joints, qos.SENSOR_SUB)
-        self.create_subscription(RelativePositions, 'relative_positions', self.on_relpos, qos.SENSOR_SUB)
+        if p['neighborhood'] in ('model_a', 'model_b'):     # lbest never uses ranges
+            self.create_subscription(RelativePositions, 'relative_positions', self.on_relpos,
+                                     qos.SENSOR_SUB)
         self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose')
-        self.wheels = None
         self.relpos = OrderedDict()      # stamp [ns] -> {robot id: range [m]}, the latest few
         self._deferred = None            # (msg, stamp, wall time) of a reading held back
         self.lockstep_timeouts = 0
         if float(p['lockstep_wait']) > 0:
-            self.create_timer(0.02, self._check_wait,
+            self.create_timer(0.1, self._check_wait,     # lockstep_wait is seconds: 0.1 s will do
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.last_stamp = None
         self.last_cmd = (0.0, 0.0)
@@ -218,13 +218,6 @@ class RobotNode(Node):
         self.rejections.count(reason)
         self.get_logger().warn(f'rejected input ({reason}); counts so far: {self.rejected}',
                                throttle_duration_sec=5.0)
-
-    def on_joints(self, msg):
-        bad = validation.check_wheels(msg.name, msg.velocity)
-        if bad:
-            return self._reject(bad)
-        r = float(self.p['wheel_radius'])
-        self.wheels = np.array([diff_drive.joint_to_wheel_velocity(v, r) for v in msg.velocity])
 
     def on_relpos(self, msg):
         bad = validation.check_relative_positions(msg.ids, msg.ranges, msg.bearings,

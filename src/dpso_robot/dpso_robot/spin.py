@@ -5,6 +5,7 @@ blocking spin() / spin_once() without a timeout never dispatch anything and igno
 it we call spin_once with a timeout, which blocks in the middleware until work arrives (no busy
 loop) and returns at least every 0.2 s so that shutdown is seen.
 DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor."""
+import gc
 import os
 
 import rclpy
@@ -43,6 +44,7 @@ def run_node(make_node, args=None, on_exit=None):
     node = None
     try:
         node = make_node()
+        gc.freeze()     # what exists now lives as long as the node: no collector scans of it
         spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

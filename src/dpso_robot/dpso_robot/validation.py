@@ -46,19 +46,13 @@ def check_particle_best(robot_id, particle_id, iteration, position, performance,
 def check_ir(proximity):
     if len(proximity) != NUM_SENSORS:
         return 'ir_bad_length'
+    if all(0.0 <= x <= 1.0 for x in proximity):     # the every-step case, without numpy
+        return None
     a = np.asarray(proximity, dtype=float)
     if not np.all(np.isfinite(a)):
         return 'ir_non_finite'
     if np.any(a < 0.0) or np.any(a > 1.0):
         return 'ir_out_of_range'
-    return None
-
-
-def check_wheels(names, velocities):
-    if len(velocities) != 2:
-        return 'wheels_bad_length'
-    if not all(math.isfinite(v) for v in velocities):
-        return 'wheels_non_finite'
     return None
 
 

@@ -4,7 +4,9 @@ Subscribes ``/arena_sim/true_poses`` (dpso_interfaces/TruePoses, reliable keep l
 simulator publishes it) and, at ``rate`` Hz of SIM time, runs one measurement round
 (:func:`relpos_emulator.model.measure`) and publishes, for each robot ``i``,
 ``robot_<i>/relative_positions`` (dpso_interfaces/RelativePositions, sensor-data QoS), stamped
-with the poses' stamp.
+with the poses' stamp, to the robots that someone subscribes to (checked every 0.5 wall s; lbest
+robots do not). Every round is measured all the same, so the noise streams do not depend on who
+listens.
 
 Timing: rounds are due at sim times ``k / rate``; the first poses message whose stamp reaches or
 passes a due time is measured (one round, even if several were due, e.g. when poses_every is large).
@@ -22,6 +24,7 @@ import math
 import numpy as np
 from dpso_robot import seeds
 from dpso_robot.spin import run_node
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -38,6 +41,7 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # true poses: a deep history, so that an emulator that falls behind the lockstep for a moment
 # loses no step (a lost step is a lost relative-positioning round)
 POSES_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
+LISTENERS_PERIOD = 0.5    # wall s between checks of who subscribes
 
 
 def _fdesc(text, lo, hi):
@@ -107,10 +111,16 @@ class RelPosEmulator(Node):
                                            qos_profile_sensor_data) for i in range(self.n)]
         self.frames = [f'robot_{i}/base_link' for i in range(self.n)]
         self.create_subscription(TruePoses, '/arena_sim/true_poses', self.on_poses, POSES_QOS)
+        self.listened = [True] * self.n
+        self.create_timer(LISTENERS_PERIOD, self.refresh_listeners,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'relpos_emulator', 'relpos_emulator', self.rejections.counts,
             self.rejections.write_errors, dict(rounds=self.rounds))])
         self.get_logger().info(f'{self.n} robots, {self.rate:g} Hz of sim time')
+
+    def refresh_listeners(self):
+        self.listened = [p.get_subscription_count() > 0 for p in self.pubs]
 
     def reject(self, why, reason='poses_malformed'):
         self.rejected += 1
@@ -141,6 +151,8 @@ class RelPosEmulator(Node):
             if obs >= self.n:
                 self.get_logger().warning(f'robot id {obs} >= robots ({self.n}): not published',
                                           throttle_duration_sec=10.0)
+                continue
+            if not self.listened[obs]:
                 continue
             out = RelativePositions()
             out.header.stamp = msg.header.stamp

@@ -1,0 +1,102 @@
+"""The distributed run's speed: a lockstep learning run through scripts/run's own code path
+(`python -m dpso_experiments.run ... --skip-final`), learning phase only, beside the echo bench
+(arena_sim.bench_ros: the same simulator answered by trivial robots) measured in the same
+invocation, so the ratio to the transport's ceiling shows. Prints the CPU each process spent per
+control step in the learning phase (where the time goes), the start-up time, and last
+`run_realtime_factor: X x` (summary.json's learning_realtime_factor).
+
+    python -m dpso_experiments.bench_run [--robots 10] [--iterations 3] [--eval-seconds 10]
+"""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+from arena_sim import bench_ros
+
+CONTROL_DT = 0.064
+
+
+def _sample(pids_path, monitor_pid):
+    """{name: {pid: CPU seconds}} of scripts/run ('monitor') and every child in pids.json."""
+    try:
+        with open(pids_path) as f:
+            pids = json.load(f)
+    except (OSError, ValueError):
+        pids = {}
+    pids['monitor'] = monitor_pid
+    return {name: {pid: bench_ros.cpu_seconds(pid)} for name, pid in pids.items()}
+
+
+def learning_run(args, out):
+    """(summary.json, {process: CPU s per control step of the learning phase})."""
+    cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', str(args.robots),
+           '--particles', str(args.robots), '--iterations', str(args.iterations),
+           '--eval-seconds', str(args.eval_seconds), '--neighborhood', args.neighborhood,
+           '--skip-final', '--seed', str(args.seed), '--out', out]
+    t0 = time.monotonic()
+    samples = []                                # (monotonic s, _sample())
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    pids_path = os.path.join(out, 'pids.json')
+    while proc.poll() is None:
+        samples.append((time.monotonic(), _sample(pids_path, proc.pid)))
+        time.sleep(0.1)
+    if proc.returncode != 0:
+        raise SystemExit(f'scripts/run failed with exit code {proc.returncode}')
+    with open(os.path.join(out, 'summary.json')) as f:
+        s = json.load(f)
+    start = t0 + s['startup_seconds']           # the first simulated step (to ~0.1 s)
+    base, last = {}, {}
+    for t, snap in samples:
+        for name, by_pid in snap.items():
+            for pid, c in by_pid.items():
+                if c <= 0:
+                    continue                    # gone
+                if t >= start:
+                    base.setdefault((name, pid), c)
+                last[(name, pid)] = c
+    steps = max(1, round(s['sim_seconds'] / CONTROL_DT))
+    cpu = {}
+    for key, c in last.items():
+        if key in base:
+            cpu[key[0]] = cpu.get(key[0], 0.0) + (c - base[key]) / steps
+    return s, cpu
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--robots', type=int, default=10)
+    ap.add_argument('--iterations', type=int, default=3)
+    ap.add_argument('--eval-seconds', type=float, default=10.0)
+    ap.add_argument('--neighborhood', default='lbest', choices=['lbest', 'model_a', 'model_b'])
+    ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--echo-seconds', type=float, default=10.0,
+                    help='wall s of the echo bench run first')
+    a = ap.parse_args(argv)
+    echo = bench_ros.run(a.echo_seconds, a.robots)
+    tmp = tempfile.mkdtemp(prefix='bench_run_')
+    try:
+        s, cpu = learning_run(a, os.path.join(tmp, 'run'))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    robots = [v for k, v in cpu.items() if k.startswith('robot_')]
+    print(f"run: {a.robots} robots, {a.neighborhood}, {a.iterations} iterations of "
+          f"{a.eval_seconds:g} s evaluations, {s['sim_seconds']:.0f} sim s in "
+          f"{s['wall_seconds']:.1f} wall s (load average {os.getloadavg()[0]:.1f})")
+    print('cpu_per_step: ' + ', '.join(
+        f'{k} {1e3 * v:.2f} ms' for k, v in sorted(cpu.items()) if not k.startswith('robot_'))
+        + (f', each robot {1e3 * sum(robots) / len(robots):.2f} ms' if robots else '')
+        + f', total {1e3 * sum(cpu.values()):.2f} ms')
+    print(f"echo: cpu_per_step simulator {1e3 * echo['sim_cpu_per_step']:.2f} ms, each echo "
+          f"robot {1e3 * echo['robot_cpu_per_step']:.2f} ms")
+    print(f"startup_seconds: {s['startup_seconds']:.2f} s")
+    print(f"echo_realtime_factor: {echo['rtf']:.1f} x")
+    print(f"run_realtime_factor: {s['learning_realtime_factor']:.1f} x")
+
+
+if __name__ == '__main__':
+    main()
