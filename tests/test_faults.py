@@ -32,6 +32,7 @@ def run_cmd(out, config=None):
     return [sys.executable, '-m', 'dpso_experiments.run', *extra, '--robots', str(ROBOTS),
             '--particles', str(ROBOTS), '--iterations', str(ITERATIONS), '--eval-seconds',
             str(EVAL_S), '--seed', str(SEED), '--skip-final', '--on-child-exit', 'restart',
+            '--neighborhood', 'model_b',    # robots read relative positions, the emulator runs
             '--out', str(out)]
 
 

@@ -10,7 +10,8 @@ import time
 
 def start_run(env, out):
     cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', '2', '--particles', '2',
-           '--iterations', '50', '--eval-seconds', '30', '--skip-final', '--out', str(out)]
+           '--iterations', '50', '--eval-seconds', '30', '--skip-final', '--out', str(out),
+           '--neighborhood', 'model_b']     # every kind of child, the emulator included
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
 

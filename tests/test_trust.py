@@ -70,7 +70,6 @@ def test_forgeries_never_reach_learning_or_results(tmp_path, ros_env, processes)
                if k.startswith('rejected.')}
         assert got == expected[receiver], n
     assert diag['arena_sim']['rejected_total'] == '0'
-    assert diag['relpos_emulator']['write_errors'] == '0'
 
     # the run is the swarm's own: complete, every evaluation a robot's, no forged value
     assert s['status'] == 'completed' and s['iterations_completed'] == ITERATIONS

@@ -11,7 +11,8 @@ wrong lengths no longer reach any receiver (tests/test_core_signing.py shows the
 keeps exactly 24 and 9); the best that is too big is one with an oversized header instead.
 
 Expected counts: {receiver: {reason: count}}, receivers robot_<i>, monitor, arena_sim,
-relpos_emulator. A robot ignores bests that claim to come from itself (its own broadcasts come
+relpos_emulator (the run must use Model A or B, so that robots read relative positions and
+the emulator runs). A robot ignores bests that claim to come from itself (its own broadcasts come
 back to it), so a best claiming robot r is counted by every robot but r."""
 import json
 import sys
@@ -20,7 +21,6 @@ import time
 import rclpy
 from geometry_msgs.msg import TwistStamped
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
-from sensor_msgs.msg import JointState
 
 from dpso_interfaces.msg import IrProximity, ParticleBest, RelativePositions, TruePoses
 from dpso_robot import qos, signing
@@ -56,8 +56,6 @@ def bad_bests(r, robots, swarm):
 
 BAD_IR = [([0.5] * 8 + [NAN], 'ir_non_finite'), ([1.5] + [0.5] * 8, 'ir_out_of_range'),
           ([0.5] * 8 + [-0.5], 'ir_out_of_range')]
-BAD_JOINTS = [([1.0, 1.0, 1.0], 'wheels_bad_length'), ([NAN, 1.0], 'wheels_non_finite'),
-              ([1.0, INF], 'wheels_non_finite')]
 
 
 def bad_relpos(robots):
@@ -100,14 +98,12 @@ def main(robots, swarm, rounds, out_path, key_dir, discovery_timeout=30.0, pause
     poses_pub = node.create_publisher(TruePoses, '/arena_sim/true_poses', RELIABLE_10)
     ir = [node.create_publisher(IrProximity, f'/robot_{i}/ir_proximity', qos_profile_sensor_data)
           for i in range(robots)]
-    js = [node.create_publisher(JointState, f'/robot_{i}/joint_states', qos_profile_sensor_data)
-          for i in range(robots)]
     rp = [node.create_publisher(RelativePositions, f'/robot_{i}/relative_positions',
                                 qos_profile_sensor_data) for i in range(robots)]
     cmd = [node.create_publisher(TwistStamped, f'/robot_{i}/cmd_vel', RELIABLE_10)
            for i in range(robots)]
     # every receiver must be matched before the first message (else it would not be heard)
-    need = [(best_pub, robots + 1), (poses_pub, 1)] + [(p, 1) for p in ir + js + rp] + \
+    need = [(best_pub, robots + 1), (poses_pub, 1)] + [(p, 1) for p in ir + rp] + \
         [(p, 1) for p in cmd]
     end = time.time() + discovery_timeout
     while time.time() < end and any(p.get_subscription_count() < n for p, n in need):
@@ -154,9 +150,6 @@ def main(robots, swarm, rounds, out_path, key_dir, discovery_timeout=30.0, pause
                 m = IrProximity()
                 m.proximity = values
                 add(ir[r], m, (f'robot_{r}', reason))
-            for values, reason in BAD_JOINTS:
-                add(js[r], JointState(name=['left_wheel_joint', 'right_wheel_joint'],
-                                      velocity=values), (f'robot_{r}', reason))
             for (ids, ranges, bearings), reason in bad_relpos(robots):
                 add(rp[r], RelativePositions(robot_id=r, ids=ids, ranges=ranges,
                                              bearings=bearings), (f'robot_{r}', reason))

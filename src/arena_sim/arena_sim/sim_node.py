@@ -62,6 +62,7 @@ from dpso_robot import diagnostics
 from dpso_robot.background import BackgroundWriter
 from dpso_robot.state import RejectionLog
 
+from .pose_file import PoseFileWriter
 from .world import World, WorldConfig
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -140,6 +141,9 @@ class ArenaSim(Node):
                         '(dpso_experiments recorder) has matched every stream of the run')).value
         rej_file = p('rejections_file', '', ParameterDescriptor(
             description='JSON file of rejected cmd_vel counts per reason ("" = none)')).value
+        pose_log = p('pose_log', '', ParameterDescriptor(
+            description='file of every step\'s true poses (arena_sim.pose_file; "" = none)',
+            read_only=True)).value
         if self.mode not in ('lockstep', 'realtime'):
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
 
@@ -160,8 +164,9 @@ class ArenaSim(Node):
         self.pending_teleports = set()
         # non_finite_cmd_vel, future_cmd_vel (stale commands are counted apart: they are normal
         # after a step_timeout)
-        self.rejections = RejectionLog(rej_file or None, writer=BackgroundWriter(),
-                                       node='arena_sim')   # written off the stepping path
+        self.writer = BackgroundWriter()                    # files: off the stepping path
+        self.rejections = RejectionLog(rej_file or None, writer=self.writer, node='arena_sim')
+        self.pose_file = PoseFileWriter(pose_log, n, self.writer) if pose_log else None
         if self.rejections.load_error:
             self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
         self.started = False
@@ -228,6 +233,15 @@ class ArenaSim(Node):
         self.wheels = w.wheel_speeds()
         self.poses = w.poses()
         self.active = w.active
+        if self.pose_file is not None:
+            self.pose_file.add(self.stamp_ns * 1e-9, time.monotonic(), self.poses)
+
+    def close(self):
+        """Last writes on shutdown."""
+        if self.pose_file is not None:
+            self.pose_file.flush()
+        self.rejections.close()
+        self.writer.close()
 
     def publish_step(self, force=False):
         k = self.world.step_count
@@ -463,7 +477,7 @@ class ArenaSim(Node):
 
 
 def main(args=None):
-    run_node(ArenaSim, args, on_exit=lambda n: n.rejections.close())
+    run_node(ArenaSim, args, on_exit=lambda n: n.close())
 
 
 if __name__ == '__main__':

@@ -1,70 +1,42 @@
-"""The simulator's true poses of a run, per phase, for trajectories.png / arena.gif.
-
-PoseLog keeps each phase's /arena_sim/true_poses messages as received (serialised: the
-orchestrator takes one per control step, so it must cost next to nothing) and decodes only the
-phases asked for, at the end. A phase whose sim time goes backwards (a restarted simulator)
-keeps only its latest time base, as the robots do. The arrival times give a phase's speed
-(timing()). subscribe() is the ROS glue.
+"""The simulator's true poses of a run, per phase, for trajectories.png / arena.gif and the run's
+timing. Each phase's simulator writes its own pose file (arena_sim.pose_file, parameter
+`pose_log`) into OUT/poses/<phase>.f64; nothing is received per step. A phase whose simulator
+restarted keeps only its latest time base, as the robots do.
 """
-import time
+import os
 
 import numpy as np
-
-
-def _stamp(data):
-    from rclpy.serialization import deserialize_message
-    from dpso_interfaces.msg import TruePoses
-    h = deserialize_message(data, TruePoses).header.stamp
-    return h.sec + h.nanosec * 1e-9
+from arena_sim import pose_file
 
 
 class PoseLog:
-    def __init__(self):
-        self.raw = {}              # phase -> [serialised TruePoses]
-        self.arrival = {}          # phase -> [monotonic wall time of each message, s]
+    def __init__(self, directory):
+        self.directory = directory
 
-    def add(self, phase, data):
-        self.raw.setdefault(phase, []).append(data)
-        self.arrival.setdefault(phase, []).append(time.monotonic())
+    def path(self, phase):
+        """The pose file the simulator of `phase` writes."""
+        return os.path.join(self.directory, f'{phase}.f64')
+
+    def _latest(self, phase):
+        bases = pose_file.read(self.path(phase))
+        return bases[-1] if bases else None
+
+    def track(self, phases):
+        """{phase: (t (T,) [s], poses (T, n, 3) [m, m, rad])} of the phases asked for that have
+        poses."""
+        out = {}
+        for phase in phases:
+            got = self._latest(phase)
+            if got is not None:
+                out[phase] = (got[0], got[2])
+        return out
 
     def timing(self, phase):
         """(wall time [s, monotonic] of the first step after step 0, sim s, wall s from then to
-        the last message) of a phase, or None before two steps. Step 0 is published at start-up,
-        before the robots answer; the next message is the first simulated step."""
-        raw, wall = self.raw.get(phase, []), self.arrival.get(phase, [])
-        if len(raw) < 3:
+        the last step) of a phase, or None before two steps. Step 0 is written at start-up,
+        before the robots answer; the next row is the first simulated step."""
+        got = self._latest(phase)
+        if got is None or len(got[0]) < 3:
             return None
-        t1, tn = _stamp(raw[1]), _stamp(raw[-1])
-        return wall[1], tn - t1, wall[-1] - wall[1]
-
-    def track(self, phases=None):
-        """{phase: (t (T,) [s], poses (T, n, 3) [m, m, rad])} of the phases asked for (all by
-        default); re-published steps once; a team size that changed keeps its last."""
-        from rclpy.serialization import deserialize_message
-        from dpso_interfaces.msg import TruePoses
-        out = {}
-        for phase, msgs in self.raw.items():
-            if phases is not None and phase not in phases:
-                continue
-            ts, ps = [], []
-            for data in msgs:
-                m = deserialize_message(data, TruePoses)
-                t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-                if ts and (t < ts[-1] or len(m.x) != ps[-1].shape[0]):
-                    ts, ps = [], []                 # a new time base or team
-                elif ts and t == ts[-1]:
-                    continue
-                ts.append(t)
-                ps.append(np.column_stack([m.x, m.y, m.theta]))
-            if ts:
-                out[phase] = (np.array(ts), np.array(ps))
-        return out
-
-
-def subscribe(node, log, phase_of):
-    """Fill `log` from /arena_sim/true_poses on `node`; phase_of() names the phase now."""
-    from rclpy.qos import QoSProfile, QoSReliabilityPolicy
-    from dpso_interfaces.msg import TruePoses
-    return node.create_subscription(
-        TruePoses, '/arena_sim/true_poses', lambda data: log.add(phase_of(), data),
-        QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE), raw=True)
+        t, wall, _ = got
+        return float(wall[1]), float(t[-1] - t[1]), float(wall[-1] - wall[1])

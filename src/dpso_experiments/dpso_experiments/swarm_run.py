@@ -85,6 +85,7 @@ class SwarmRun:
             robots=robots, seed=seed, mode=o.mode, realtime_factor=o.realtime_factor,
             ir_model=o.ir_model, bumper_radius=o.bumper_radius,
             step_timeout=o.step_timeout, clock_every=o.clock_every, wait_for_recorder=o.record,
+            pose_log=self.poses.path(self.monitor.phase),      # ground truth of this phase
             rejections_file=os.path.join(self.state_dir, 'rejections_arena_sim.json'))))
 
     def start_relpos(self, robots, seed):
@@ -165,7 +166,8 @@ class SwarmRun:
         final = 0 if o.skip_final else o.final_select_repeats
         total = o.robots * (k * (1 + 2 * o.iterations) + k * final)
         self.start_sim(o.robots, o.seed)
-        self.start_relpos(o.robots, o.seed)
+        if o.neighborhood != 'lbest' or o.record:   # lbest never uses relative positions
+            self.start_relpos(o.robots, o.seed)
         for r in range(o.robots):
             self.start_robot(r, o.robots, state_dir=self.state_dir)
         m = self.monitor
@@ -248,8 +250,7 @@ class SwarmRun:
                                     max_records=2 * per_robot)   # a restart may redo some
         self.executor = make_executor()     # the EventsExecutor: poses arrive every step
         self.executor.add_node(self.monitor)
-        self.poses = pose_log.PoseLog()
-        pose_log.subscribe(self.monitor, self.poses, lambda: self.monitor.phase)
+        self.poses = pose_log.PoseLog(os.path.join(self.out, 'poses'))
         gc.freeze()     # modules and set-up live for the whole run: the collector skips them
         code, status, final = 0, 'completed', None
         try:
