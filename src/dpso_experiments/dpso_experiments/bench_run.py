@@ -50,8 +50,11 @@ def learning_run(args, out):
     with open(os.path.join(out, 'summary.json')) as f:
         s = json.load(f)
     start = t0 + s['startup_seconds']           # the first simulated step (to ~0.1 s)
+    end = start + s['sim_seconds'] / s['learning_realtime_factor']    # the last one
     base, last = {}, {}
     for t, snap in samples:
+        if t > end:
+            break                               # pictures and files: not the lockstep's
         for name, by_pid in snap.items():
             for pid, c in by_pid.items():
                 if c <= 0:
