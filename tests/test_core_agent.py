@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dpso_robot import seeds
+from dpso_common import seeds
 from dpso_robot.agent import Agent, AgentConfig, FixedSchedule, segment_steps
 from dpso_robot.learner import RobotLearner, assign_particles
 from dpso_robot.pso import PsoParams

@@ -9,8 +9,9 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from dpso_interfaces.msg import EvaluationRecord, IrProximity, LearningStatus, ParticleBest
-from dpso_robot import signing, state, validation
-from dpso_robot.background import BackgroundWriter, CsvLog
+from dpso_common import rejections
+from dpso_common.background import BackgroundWriter, CsvLog
+from dpso_robot import signing, validation
 
 NONCE = '00' * 15 + '01'
 
@@ -164,8 +165,8 @@ def test_a_full_disk_is_counted_never_raised(tmp_path, monkeypatch):
 
     def full(*_a, **_k):
         raise OSError(28, 'No space left on device')
-    monkeypatch.setattr(state, 'write_json_atomic', full)
-    rl = state.RejectionLog(str(tmp_path / 'r.json'), period=0.0, writer=w)
+    monkeypatch.setattr(rejections, 'write_json_atomic', full)
+    rl = rejections.RejectionLog(str(tmp_path / 'r.json'), period=0.0, writer=w)
     rl.count('unsigned')
     assert w.flush()
     assert rl.write_errors == 1 and rl.counts == {'unsigned': 1}

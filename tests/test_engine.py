@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from arena_sim.world import World, WorldConfig
-from dpso_robot import seeds
+from dpso_common import seeds
 from dpso_experiments.engine import (RELPOS_HZ, RunConfig, _RelPos, evaluate_fixed, make_agents,
                                      run_learning)
 from relpos_emulator.model import RelPosConfig, measure

@@ -16,7 +16,7 @@ import pytest
 from dpso_robot.agent import Agent, AgentConfig
 from dpso_robot.learner import RobotLearner
 from dpso_robot.pso import PsoParams
-from dpso_robot import seeds
+from dpso_common import seeds
 from dpso_robot.state import CorruptStateError, load_state, save_state
 
 HERE = os.path.dirname(os.path.abspath(__file__))

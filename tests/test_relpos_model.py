@@ -11,8 +11,8 @@ from relpos_emulator.model import (
     measure,
     true_range_bearing,
     visibility,
-    wrap_angle,
 )
+from dpso_common.angles import wrap_angle
 
 
 def _line(middle_y=0.0):

@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from arena_sim.world import DS_HEADINGS_DEG, World, WorldConfig, wrap_angle
+from arena_sim.world import World, WorldConfig
+from dpso_common.angles import wrap_angle
+from dpso_common.khepera import DS_HEADINGS_DEG
 
 R = 0.06
 RANGE = 0.10

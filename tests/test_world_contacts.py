@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from arena_sim.sensors import KHEPERA3_TABLE
-from arena_sim.world import DS_HEADINGS_DEG, Arenas, World, WorldConfig
+from arena_sim.world import Arenas, World, WorldConfig
+from dpso_common.khepera import DS_HEADINGS_DEG
 
 R = 0.06
 V = 0.25

@@ -7,6 +7,9 @@
   <maintainer email="dpso-maintainers@example.com">DPSO maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>dpso_common</exec_depend>
   <exec_depend>dpso_robot</exec_depend>
   <exec_depend>arena_sim</exec_depend>
   <exec_depend>relpos_emulator</exec_depend>

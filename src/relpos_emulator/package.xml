@@ -8,7 +8,8 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>dpso_robot</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>dpso_common</exec_depend>
   <exec_depend>dpso_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -26,7 +26,8 @@ from rclpy.duration import Duration
 from rclpy.qos import QoSProfile
 
 from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
-from dpso_robot import qos, signing
+from dpso_common import qos
+from dpso_robot import signing
 from dpso_robot.learner import assign_particles
 from injector import team_signers
 

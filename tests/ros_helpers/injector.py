@@ -23,7 +23,8 @@ from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from dpso_interfaces.msg import IrProximity, ParticleBest, RelativePositions, TruePoses
-from dpso_robot import qos, signing
+from dpso_common import qos
+from dpso_robot import signing
 from dpso_robot.learner import assign_particles
 
 NAN, INF = float('nan'), float('inf')

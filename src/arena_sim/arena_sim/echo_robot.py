@@ -15,7 +15,8 @@ from geometry_msgs.msg import TwistStamped
 
 from dpso_interfaces.msg import IrProximity
 
-from dpso_robot.spin import run_node
+from dpso_common.khepera import MAX_WHEEL_SPEED
+from dpso_common.spin import run_node
 
 
 class EchoRobot(Node):
@@ -25,7 +26,7 @@ class EchoRobot(Node):
         self.robot_id = self.declare_parameter('robot_id', 0, ParameterDescriptor(
             description='robot index: topics robot_<id>/ir_proximity and robot_<id>/cmd_vel',
             integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)])).value
-        lin = self.declare_parameter('linear', 0.25, ParameterDescriptor(
+        lin = self.declare_parameter('linear', MAX_WHEEL_SPEED, ParameterDescriptor(
             description='forward speed commanded [m/s]',
             floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=1.0)])).value
         ang = self.declare_parameter('angular', 0.0, ParameterDescriptor(

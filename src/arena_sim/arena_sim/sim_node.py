@@ -40,12 +40,17 @@ import time
 
 import numpy as np
 import rclpy
-from dpso_robot import seeds
-from dpso_robot.spin import run_node
+from dpso_common import diagnostics, seeds
+from dpso_common.background import BackgroundWriter
+from dpso_common.diff_drive import twist_to_wheels, wheel_to_joint_velocity
+from dpso_common.khepera import CONTROL_DT
+from dpso_common.params import float_descriptor as _fdesc, int_descriptor as _idesc
+from dpso_common.rejections import RejectionLog
+from dpso_common.spin import run_node
 from rclpy.node import Node
 from rclpy.qos import (QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy,
                        qos_profile_sensor_data)
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistStamped
@@ -55,10 +60,6 @@ from std_msgs.msg import String
 
 from dpso_interfaces.msg import IrProximity, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive
-from dpso_robot.diff_drive import twist_to_wheels, wheel_to_joint_velocity
-from dpso_robot import diagnostics
-from dpso_robot.background import BackgroundWriter
-from dpso_robot.state import RejectionLog
 
 from .world import World, WorldConfig
 
@@ -69,21 +70,6 @@ POSES_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 WHEEL_JOINTS = ['left_wheel_joint', 'right_wheel_joint']
 REPUBLISH_PERIOD = 0.5      # wall s between re-publications while waiting at startup / paused
 WATCHDOG_PERIOD = 0.025     # wall s of the timeout timer (lockstep)
-
-
-def _fdesc(text, lo=None, hi=None, step=0.0):
-    d = ParameterDescriptor(description=text)
-    if lo is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
-                                                     step=float(step))]
-    return d
-
-
-def _idesc(text, lo=None, hi=None):
-    d = ParameterDescriptor(description=text)
-    if lo is not None:
-        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-    return d
 
 
 def ns_to_time(ns: int) -> Time:
@@ -105,7 +91,7 @@ class ArenaSim(Node):
         seed = p('seed', 0, _idesc('seed of the world generator: one seed gives one run')).value
         slip = p('slip_noise', 0.1, _fdesc('relative uniform wheel slip per step', 0.0, 1.0)).value
         ir_noise = p('ir_noise', 0.05, _fdesc('IR noise amplitude at max range', 0.0, 1.0)).value
-        dt = p('control_dt', 0.064, _fdesc('control step [s]', 0.001, 1.0)).value
+        dt = p('control_dt', CONTROL_DT, _fdesc('control step [s]', 0.001, 1.0)).value
         substeps = p('substeps', WorldConfig.substeps,
                      _idesc('physics substeps per control step', 1, 1000)).value
         ir_model = p('ir_model', 'linear', ParameterDescriptor(

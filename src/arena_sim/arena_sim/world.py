@@ -49,10 +49,13 @@ import pymunk
 import pymunk.batch as batch
 from pymunk._chipmunk import lib as _cp
 
+from dpso_common.angles import wrap_angle
+from dpso_common.khepera import (AXLE_LENGTH, BODY_RADIUS, CONTROL_DT, DS_HEADINGS_DEG, MASS,
+                                 MAX_WHEEL_SPEED, WHEEL_RADIUS)
+
 from .sensors import IR_MODELS, IrModel
 
 _EPS = np.finfo(np.float64).eps
-DS_HEADINGS_DEG = (129.2, 76.8, 42.9, 13.3, -13.3, -42.9, -76.8, -129.2, 180.0)
 # Webots' Khepera III: RotationalMotor maxTorque 0.057 N m, wheel radius 0.0212 m
 WHEEL_FORCE = 0.057 / 0.0212           # [N] per wheel
 DRAW_BLOCK = 64                        # noise draws per refill (any value gives the same numbers)
@@ -62,19 +65,19 @@ DRAW_BLOCK = 64                        # noise draws per refill (any value gives
 class WorldConfig:
     arena_size: float = 3.0          # m, square; walls at x, y in {0, size}
     n_robots: int = 10
-    body_radius: float = 0.06        # m (12 cm body, paper); the IR sensors sit on this circle
+    body_radius: float = BODY_RADIUS  # m (12 cm body, paper); the IR sensors sit on this circle
     bumper_radius: float = 0.06      # m, contact circle (foam bumper ring, Sec. 6: a little larger)
-    axle_length: float = 0.09        # m, wheel separation
-    wheel_radius: float = 0.021      # m (encoders report rad/s through it)
-    max_wheel_speed: float = 0.25    # m/s cap (paper)
+    axle_length: float = AXLE_LENGTH          # m, wheel separation
+    wheel_radius: float = WHEEL_RADIUS        # m (encoders report rad/s through it)
+    max_wheel_speed: float = MAX_WHEEL_SPEED  # m/s cap (paper)
     slip_noise: float = 0.10         # relative, uniform per wheel per control step (paper: 10 %)
     ir_range: float = 0.10           # m (paper, linear model)
     ir_noise: float = 0.05           # uniform +-0.05 at max range -> 0 at 0 cm (paper)
     ir_model: str = 'linear'         # 'linear' (paper's simulation) | 'khepera3' (calibrated table)
     ir_headings_deg: tuple = DS_HEADINGS_DEG
-    control_dt: float = 0.064        # s (paper)
+    control_dt: float = CONTROL_DT   # s (paper)
     substeps: int = 4                # physics substeps per control step (see tests)
-    mass: float = 0.69               # kg (Khepera III)
+    mass: float = MASS               # kg (Khepera III)
     drive_force: float = 2 * WHEEL_FORCE            # N, traction of both wheels together
     drive_torque: float = 2 * WHEEL_FORCE * 0.045   # N m about the vertical axis
     contact_friction: float = 0.6    # Coulomb coefficient of every contact (robot-robot, -wall)
@@ -89,11 +92,6 @@ class WorldConfig:
             raise ValueError('bumper_radius must be >= body_radius')
         if self.n_robots < 1 or self.substeps < 1 or self.control_dt <= 0:
             raise ValueError('n_robots >= 1, substeps >= 1 and control_dt > 0 are required')
-
-
-def wrap_angle(a):
-    """Wrap to (-pi, pi]."""
-    return math.pi - np.mod(math.pi - np.asarray(a, dtype=np.float64), 2.0 * math.pi)
 
 
 # pymunk.batch layouts (checked at import): GET rows are angle, x, y, vx, vy, omega; SET rows

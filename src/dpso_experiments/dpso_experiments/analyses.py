@@ -2,6 +2,8 @@
 import os
 import numpy as np
 
+from dpso_common.khepera import BODY_RADIUS
+
 from .campaign import CONDITIONS, CURVE_RANGES, EXPERIMENTS, PAPER_TABLE2, RANGES, REAL_RANGES
 from .claims import METHOD, claims_table, verdict_counts
 from .figures import _argmax, _fmt, _write_csv, bar_figure, curve, curve_figure, finals, mean_sem
@@ -164,7 +166,7 @@ def analyse_neighbours(runs, out):
     all_sim_b = [r for c in EXPERIMENTS['comm-range'] if c in runs for r in runs[c]]
     for rr, c in zip(RANGES, EXPERIMENTS['neighbours']):
         g0 = expected_neighbours(rr, resolution=300)
-        g1 = expected_neighbours(rr, resolution=300, body_radius=0.06)
+        g1 = expected_neighbours(rr, resolution=300, body_radius=BODY_RADIUS)
         meas = [np.mean([h['neighbours_measured'] for h in r['history']]) for r in runs[c]]
         true = [np.mean([h['neighbours_true_by_radius'][str(rr)] for h in r['history']])
                 for r in all_sim_b]

@@ -17,7 +17,7 @@ import json
 import os
 import subprocess
 
-from dpso_robot.state import write_json_atomic
+from dpso_common.files import write_json_atomic
 
 ARCHIVE = 'archive'
 MANIFEST = 'manifest.json'

@@ -4,7 +4,7 @@ final team, with the run's own test seeds, and trajectories.py draws the first e
 the very first of the 40 alone and 40 team tests the run was scored on."""
 import os
 
-from dpso_robot import seeds
+from dpso_common import seeds
 
 from . import trajectories as tj
 from .engine import evaluate_fixed

@@ -15,7 +15,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
-from dpso_robot import seeds
+from dpso_common import seeds
 
 from .bench_engine import world_rate
 from .campaign import EXPERIMENTS, batch_size, is_real, run_config

@@ -8,7 +8,7 @@ import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
-from dpso_robot.state import write_json_atomic
+from dpso_common.files import write_json_atomic
 
 from .archive import load_manifest, read_archive
 from .engine import RunConfig, run_batch

@@ -2,7 +2,7 @@
 Mann-Whitney U p-value, the power of that test at our run counts to detect the paper's effect,
 and a verdict with its reason (rules in stats.verdict; method text in METHOD)."""
 import numpy as np
-from dpso_robot.seeds import power_rng
+from dpso_common.seeds import power_rng
 
 from .campaign import PAPER_TABLE2, RANGES
 from .figures import _fmt, finals, mwu

@@ -12,7 +12,7 @@ import uuid
 
 CONNECT_SECONDS = 5.0       # the scheduler must answer within this
 WORKER_WAIT_SECONDS = 20.0  # and have a worker within this
-PACKAGES = ('dpso_experiments', 'dpso_robot', 'arena_sim', 'relpos_emulator')
+PACKAGES = ('dpso_experiments', 'dpso_robot', 'arena_sim', 'relpos_emulator', 'dpso_common')
 LIBRARIES = ('numpy', 'scipy', 'pymunk')
 
 

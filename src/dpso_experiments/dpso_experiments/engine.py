@@ -35,10 +35,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from arena_sim.world import Arenas, WorldConfig, wrap_angle
+from arena_sim.world import Arenas, WorldConfig
+from dpso_common import seeds
+from dpso_common.angles import wrap_angle
+from dpso_common.diff_drive import command_round_trip
+from dpso_common.khepera import CONTROL_DT, MAX_WHEEL_SPEED
 from dpso_robot.agent import Agent, AgentConfig, FixedSchedule
-from dpso_robot.controller import MAX_WHEEL_SPEED
-from dpso_robot.diff_drive import command_round_trip
 from dpso_robot.learner import RobotLearner, assign_particles
 from dpso_robot.pso import PsoParams
 from dpso_robot.stepper import SwarmStepper
@@ -46,11 +48,10 @@ from dpso_robot.swarm_metrics import diversity
 from relpos_emulator.model import RelPosConfig, exact, measure
 
 from dpso_robot import relpos_rounds as rounds
-from dpso_robot import seeds
 
 RELPOS_HZ = 15.0
 NEIGHBOUR_RADII = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)   # Table 2: true counts recorded for each
-DT_NS = 64_000_000                                  # control step [ns] (paper: 64 ms)
+DT_NS = round(CONTROL_DT * 1e9)                     # control step [ns] (paper: 64 ms)
 
 
 @dataclass

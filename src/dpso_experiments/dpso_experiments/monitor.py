@@ -9,7 +9,8 @@ import numpy as np
 from rclpy.node import Node
 
 from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
-from dpso_robot import diagnostics, qos, signing, validation
+from dpso_common import diagnostics, qos
+from dpso_robot import signing, validation
 from dpso_robot.learner import assign_particles
 from dpso_robot.swarm_metrics import diversity
 

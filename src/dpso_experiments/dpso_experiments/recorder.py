@@ -25,7 +25,7 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
 from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, ParticleBest,
                                  RelativePositions, TruePoses)
-from dpso_robot import qos
+from dpso_common import qos
 from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState

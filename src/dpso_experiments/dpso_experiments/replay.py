@@ -19,12 +19,12 @@ import sys
 
 import numpy as np
 
+from dpso_common.khepera import AXLE_LENGTH, WHEEL_RADIUS
+
 from . import trajectories as tj
 from .bag import read_messages
 
 LEARN_KINDS = (0, 1)      # EvaluationRecord KIND_NEW, KIND_BEST
-AXLE = 0.09               # [m], dpso_robot.diff_drive.AXLE_LENGTH
-WHEEL_RADIUS = 0.021      # [m], dpso_robot.diff_drive.WHEEL_RADIUS
 
 
 def _t(h):
@@ -157,7 +157,7 @@ def replay(bag, out, eval_seconds=30.0):
             poses = np.zeros((len(t_all), n, 3))
             for r, (t, vw) in series['wheels'].items():
                 t, vw = _dedupe(t, vw)
-                pr = tj.dead_reckon(t, vw[:, 0], vw[:, 1], AXLE)
+                pr = tj.dead_reckon(t, vw[:, 0], vw[:, 1], AXLE_LENGTH)
                 for k in range(3):
                     poses[:, r, k] = np.interp(t_all, t, pr[:, k])
             panel = dict(title='last evaluation of learning, dead-reckoned (start poses unknown)',

@@ -14,7 +14,7 @@ from rclpy.signals import SignalHandlerOptions
 from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
-from dpso_robot import seeds
+from dpso_common import seeds
 from dpso_robot.signing import provision_run
 
 from . import pose_log, trajectories

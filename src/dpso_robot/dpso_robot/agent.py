@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dpso_common.khepera import MAX_WHEEL_SPEED
+
 SHUFFLES = ('random_walk', 'reposition')
 
 
@@ -25,7 +27,7 @@ class AgentConfig:
     shuffle_seconds: float = 3.0  # [s]
     shuffle: str = 'reposition'   # 'random_walk' (real robots) or 'reposition' (simulation)
     final_repeats: int = 5        # final selection: evaluations of each candidate (0 = skip)
-    max_speed: float = 0.25       # [m/s]
+    max_speed: float = MAX_WHEEL_SPEED   # [m/s]
 
     def __post_init__(self):
         if self.shuffle not in SHUFFLES:

@@ -12,8 +12,8 @@ Wheel speed = max_speed * (2 s - 1) in m/s.
 import numpy as np
 from scipy.special import expit
 
-MAX_WHEEL_SPEED = 0.25  # m/s (paper: 25 cm/s)
-NUM_SENSORS = 9
+from dpso_common.khepera import MAX_WHEEL_SPEED, NUM_SENSORS
+
 NUM_WEIGHTS = 24
 INITIAL_OUTPUT = 0.5
 

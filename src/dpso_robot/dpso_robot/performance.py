@@ -10,7 +10,7 @@ F = 0 for an evaluation with no steps.
 """
 import numpy as np
 
-from .controller import MAX_WHEEL_SPEED, NUM_SENSORS
+from dpso_common.khepera import MAX_WHEEL_SPEED, NUM_SENSORS
 
 
 class PerformanceAccumulator:

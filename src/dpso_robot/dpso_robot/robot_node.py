@@ -22,13 +22,16 @@ from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, 
                                  RelativePositions)
 from dpso_interfaces.srv import RandomizePose
 
-from . import diagnostics, diff_drive, qos, relpos_rounds, seeds, signing, validation
+from dpso_common import diagnostics, diff_drive, khepera, qos, seeds
+from dpso_common.background import BackgroundWriter, CsvLog
+from dpso_common.rejections import RejectionLog
+from dpso_common.spin import run_node
+
+from . import relpos_rounds, signing, validation
 from .agent import Agent, AgentConfig, FixedSchedule
-from .background import BackgroundWriter, CsvLog
 from .learner import BestRecord, RobotLearner, assign_particles
 from .pso import PsoParams
-from .state import RejectionLog, load_latest_good, save_state
-from .spin import run_node
+from .state import load_latest_good, save_state
 from .stepper import SwarmStepper
 
 KIND_CODE = {'new': 0, 'best': 1, 'select': 2, 'fixed': 2}
@@ -54,9 +57,9 @@ class RobotNode(Node):
         'neighborhood': ('lbest', "'lbest', 'model_a' or 'model_b'"),
         'radius': (1.2, 'Model B communication radius [m]'),
         'final_repeats': (5, 'final selection: evaluations per candidate (0 = skip)'),
-        'seed': (0, 'run seed; streams derived in dpso_robot.seeds'),
-        'control_dt': (0.064, 'expected interval of the IR readings [s]'),
-        'max_speed': (0.25, 'wheel speed cap [m/s]'),
+        'seed': (0, 'run seed; streams derived in dpso_common.seeds'),
+        'control_dt': (khepera.CONTROL_DT, 'expected interval of the IR readings [s]'),
+        'max_speed': (khepera.MAX_WHEEL_SPEED, 'wheel speed cap [m/s]'),
         'axle_length': (diff_drive.AXLE_LENGTH, 'wheel separation [m]'),
         'wheel_radius': (diff_drive.WHEEL_RADIUS, 'wheel radius [m]'),
         'state_dir': ('', 'directory for checkpoints and the evaluation log ("" = none)'),

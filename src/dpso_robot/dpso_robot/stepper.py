@@ -15,7 +15,9 @@ Protocol, for each reading k a robot receives (the IR readings of step k):
 import numpy as np
 
 from .agent import segment_steps
-from .controller import NUM_SENSORS, NUM_WEIGHTS, ControllerBank
+from dpso_common.khepera import NUM_SENSORS
+
+from .controller import NUM_WEIGHTS, ControllerBank
 from .performance import PerformanceAccumulator
 
 

@@ -43,10 +43,12 @@ import math
 
 import numpy as np
 
+from dpso_common.angles import wrap_angle
+from dpso_common.khepera import BODY_RADIUS
+
 __all__ = [
     "RelPosConfig",
     "Measurement",
-    "wrap_angle",
     "true_range_bearing",
     "visibility",
     "measure",
@@ -70,7 +72,7 @@ class RelPosConfig:
     range_noise: float = 0.10
     bearing_noise: float = math.radians(3.0)
     occlusion: bool = True
-    body_radius: float = 0.06
+    body_radius: float = BODY_RADIUS
 
     def __post_init__(self) -> None:
         if not (self.max_range >= 0.0):
@@ -101,12 +103,6 @@ class Measurement:
 
     def __len__(self) -> int:
         return int(self.ids.size)
-
-
-def wrap_angle(a):
-    """Wrap angle(s) in rad to (-pi, pi]."""
-    a = np.asarray(a, dtype=float)
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
 def _check_poses(poses) -> np.ndarray:

@@ -20,17 +20,18 @@ import array
 import math
 
 import numpy as np
-from dpso_robot import seeds
-from dpso_robot.spin import run_node
+from dpso_common import diagnostics, seeds
+from dpso_common.background import BackgroundWriter
+from dpso_common.khepera import BODY_RADIUS
+from dpso_common.params import float_descriptor as _fdesc
+from dpso_common.rejections import RejectionLog
+from dpso_common.spin import run_node
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 
 from dpso_interfaces.msg import RelativePositions, TruePoses
 
-from dpso_robot import diagnostics
-from dpso_robot.background import BackgroundWriter
-from dpso_robot.state import RejectionLog
 
 from .model import RelPosConfig, measure
 
@@ -38,11 +39,6 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # true poses: a deep history, so that an emulator that falls behind the lockstep for a moment
 # loses no step (a lost step is a lost relative-positioning round)
 POSES_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
-
-
-def _fdesc(text, lo, hi):
-    return ParameterDescriptor(description=text, floating_point_range=[
-        FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)])
 
 
 class BadPoses(ValueError):
@@ -88,7 +84,7 @@ class RelPosEmulator(Node):
             description='third robots block the line of sight')).value
         self.rate = p('rate', 15.0, _fdesc('measurement rounds per second of sim time',
                                            0.001, 1000.0)).value
-        body_radius = p('body_radius', 0.06, _fdesc('body radius used for occlusion [m]',
+        body_radius = p('body_radius', BODY_RADIUS, _fdesc('body radius used for occlusion [m]',
                                                     0.0, 10.0)).value
         rej_file = p('rejections_file', '', ParameterDescriptor(
             description='JSON file of rejected true_poses counts per reason ("" = none)')).value

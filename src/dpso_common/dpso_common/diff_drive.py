@@ -4,8 +4,7 @@ Wheel speeds are linear speeds of the wheel rims [m/s]; a body twist is (v [m/s]
 encoder joint velocities are wheel angular velocities [rad/s]. The round trips here are the
 only place these conversions happen, so every path (ROS or headless) sees the same numbers.
 """
-AXLE_LENGTH = 0.09     # wheel separation [m] (Khepera III: 88 to 92 mm)
-WHEEL_RADIUS = 0.021   # [m]
+from .khepera import AXLE_LENGTH, WHEEL_RADIUS
 
 
 def wheels_to_twist(v_left, v_right, axle=AXLE_LENGTH):

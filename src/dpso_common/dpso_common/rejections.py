@@ -1,0 +1,75 @@
+"""Counts of rejected input per reason, for every node and the monitor (docs/DRIVER.md). No ROS."""
+import json
+import time
+
+from .files import write_json_atomic
+
+
+class RejectionLog:
+    """Counts of rejected input per reason, kept in a JSON file (written atomically at most
+    every `period` wall seconds while counts change, and by write(); loaded again on start,
+    so a restarted process goes on counting). path None: counts in memory only. writer: a
+    background.BackgroundWriter that does the writes off the caller's thread (None: the
+    caller's). A write that fails (a full disk) is counted in write_errors, never raised."""
+
+    def __init__(self, path=None, period=1.0, writer=None, **extra):
+        self._time = time.monotonic
+        self.path = path
+        self.period = float(period)
+        self.writer = writer
+        self.extra = extra
+        self.counts = {}
+        self._dirty = False
+        self._written = 0.0
+        self.load_error = None
+        self.write_errors = 0
+        self.last_write_error = ''
+        if path:
+            try:
+                with open(path) as f:
+                    self.counts = {str(k): int(v) for k, v in json.load(f)['rejected'].items()}
+            except FileNotFoundError:
+                pass
+            except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+                self.load_error = f'{path}: {e}'
+
+    def count(self, reason):
+        self.counts[reason] = self.counts.get(reason, 0) + 1
+        self._dirty = True
+        if self._time() - self._written >= self.period:
+            self.write()
+
+    def maybe_write(self):
+        """Write pending counts once `period` has passed since the last write (call it from a
+        timer: counts that stop changing still reach the file)."""
+        if self._dirty and self._time() - self._written >= self.period:
+            self.write()
+
+    @property
+    def total(self):
+        return int(sum(self.counts.values()))
+
+    def write(self, force=False):
+        if not self.path or not (force or self._dirty):
+            return
+        doc = dict(self.extra, rejected=dict(sorted(self.counts.items())), total=self.total)
+        self._dirty = False
+        self._written = self._time()
+        if self.writer is not None:
+            self.writer.submit(self._write, doc)
+        else:
+            self._write(doc)
+
+    def close(self):
+        """Last write, and wait for it (on shutdown)."""
+        self.write(force=True)
+        if self.writer is not None:
+            self.writer.flush()
+
+    def _write(self, doc):
+        try:
+            write_json_atomic(self.path, doc)
+        except (OSError, ValueError) as e:
+            self.write_errors += 1
+            self.last_write_error = f'{self.path}: {e}'
+            self._dirty = True      # try again at the next write
