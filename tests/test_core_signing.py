@@ -145,10 +145,12 @@ def test_record_and_status_content_checks():
                            (dict(performance=1.5), 'performance_out_of_range'),
                            (dict(weights=[np.nan] * 24), 'non_finite_position'),
                            (dict(iteration=9, iterations=3), 'iteration_out_of_window'),
-                           (dict(learning=False), 'not_fixed')]:
+                           (dict(learning=False), 'not_fixed'),
+                           (dict(kind=2), 'fixed_while_learning')]:
         assert validation.check_evaluation_record(**dict(ok, **change)) == reason, change
     assert validation.check_evaluation_record(**dict(ok, learning=False, kind=2,
                                                      particle_id=validation.NO_PARTICLE)) is None
+    assert validation.check_evaluation_record(**dict(ok, kind=3)) is None     # select
     assert validation.check_status(0, 1, [0, 1], (0.0, 0.5, 0.5), 2, 2) is None
     assert validation.check_status(0, 1, list(range(50)), (0.0,), 2, 2) == 'oversized'
     assert validation.check_status(0, 9, [], (0.0,), 2, 2) == 'unknown_phase'

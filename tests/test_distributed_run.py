@@ -1,18 +1,21 @@
 """The distributed run through the same code path as scripts/run: real processes, real DDS."""
+import collections
+import csv
 import json
 import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 ROBOTS = 4
 
 
-def run_swarm(env, out, *extra, timeout=240):
-    cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', str(ROBOTS),
-           '--particles', str(ROBOTS), '--iterations', '3', '--eval-seconds', '1.0',
-           '--skip-final', '--seed', '5', '--out', str(out), *extra]
+def run_swarm(env, out, *extra, timeout=240, robots=ROBOTS, iterations=3, final=False):
+    cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', str(robots),
+           '--particles', str(robots), '--iterations', str(iterations), '--eval-seconds', '1.0',
+           *([] if final else ['--skip-final']), '--seed', '5', '--out', str(out), *extra]
     p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout,
                        start_new_session=True)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
@@ -80,3 +83,47 @@ def test_a_restarted_robot_resumes_from_its_own_checkpoint(lbest_run, processes)
     text = processes.read_until(p, 'resumed from checkpoint')
     assert f"resumed from checkpoint at iteration {saved['learner']['iteration']}" in text, text
     assert saved['learner']['iteration'] == 3
+
+
+def test_the_final_protocol_runs_end_to_end_on_the_ros_path(ros_env, tmp_path):
+    """scripts/run's end protocol with small repeat counts: the candidates' selection, the test
+    alone and the test with the team, reported in protocol.py's one schema, from the planned
+    evaluations; the tests are the engine's for the selected weights (the same seed rule)."""
+    from dpso_common import seeds
+    from dpso_experiments.engine import evaluate_fixed
+    from dpso_experiments.protocol import evaluation_plan
+    robots, select, tests = 2, 2, 2
+    cfg = tmp_path / 'run.yaml'
+    cfg.write_text(f'shuffle_seconds: 1.0\nfinal_select_repeats: {select}\n'
+                   f'final_test_repeats: {tests}\nstep_timeout: 10.0\n')
+    out = tmp_path / 'final'
+    s = run_swarm(ros_env, out, '--config', str(cfg), robots=robots, iterations=1, final=True)
+    f = s['final']
+    assert s['status'] == 'completed'
+    assert set(f) == {'best_weights', 'selected_particle', 'selection_means', 'alone_mean',
+                      'alone_sem', 'team_mean', 'team_sem', 'alone_runs', 'team_runs'}
+    with open(out / 'evaluations.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    kinds = collections.Counter((r['phase'], r['kind']) for r in rows)
+    assert kinds == {('learn', 'new'): robots * 2, ('learn', 'best'): robots,
+                     ('learn', 'select'): robots * select, ('alone', 'fixed'): tests,
+                     ('team', 'fixed'): robots * tests}
+    assert sum(evaluation_plan(robots, robots, 1, select)) == robots * (3 + select)
+    # the selection: each candidate's mean over its own `select` evaluations, highest wins
+    sel = {}
+    for r in rows:
+        if r['kind'] == 'select':
+            sel.setdefault(r['particle'], []).append(float(r['performance']))
+    assert {p: len(v) for p, v in sel.items()} == {str(p): select for p in range(robots)}
+    assert f['selection_means'] == {p: float(np.mean(v)) for p, v in sel.items()}
+    assert f['selected_particle'] == int(max(sel, key=lambda p: (np.mean(sel[p]), -int(p))))
+    assert s['best_weights'] == f['best_weights'] and len(f['best_weights']) == 24
+    for k in ('alone', 'team'):
+        runs = f[f'{k}_runs']
+        assert len(runs) == tests and all(0.0 <= x <= 1.0 for x in runs)
+        assert f[f'{k}_mean'] == pytest.approx(np.mean(runs), abs=1e-12)
+        assert f[f'{k}_sem'] == pytest.approx(np.std(runs, ddof=1) / np.sqrt(tests), abs=1e-12)
+        n = 1 if k == 'alone' else robots
+        ref = evaluate_fixed(f['best_weights'], seeds.final_test_seed(5, k), n, tests,
+                             eval_seconds=1.0, shuffle_seconds=1.0)
+        assert runs == ref['run_means'], k

@@ -6,6 +6,7 @@ import pytest
 
 from arena_sim.world import World, WorldConfig
 from dpso_common import seeds
+from dpso_experiments import protocol
 from dpso_experiments.engine import (RELPOS_HZ, RunConfig, _RelPos, evaluate_fixed, make_agents,
                                      run_learning)
 from relpos_emulator.model import RelPosConfig, measure
@@ -55,6 +56,8 @@ def test_result_structure(tiny_b):
     kinds = [e['kind'] for e in tiny_b['evaluations']]
     assert kinds.count('new') == 10 * 3 and kinds.count('best') == 10 * 2
     assert kinds.count('select') == 10
+    plan = protocol.evaluation_plan(10, 10, TINY['iterations'], TINY['final_select_repeats'])
+    assert [sum(e['robot'] == r for e in tiny_b['evaluations']) for r in range(10)] == plan
     f = tiny_b['final']
     assert len(f['best_weights']) == 24
     means = {int(k): v for k, v in f['selection_means'].items()}
@@ -115,7 +118,7 @@ def test_seed_conventions():
     assert seeds.world_rng(s).random() == np.random.default_rng([4, 99]).random()
     assert seeds.relpos_rng(s).random() == np.random.default_rng([4, 98]).random()
     assert seeds.teleport_rng(s, 3).random() == np.random.default_rng([4, 103]).random()
-    assert seeds.key(seeds.team_test_seed(4)) == [4, 2]
+    assert seeds.key(seeds.final_test_seed(4, 'team')) == [4, 2]
     agents = make_agents(RunConfig(seed=s, robots=10))
     first = agents[3].learner.particles[3].position
     ref = np.random.default_rng([4, 3, 0]).uniform(-20, 20, 24)

@@ -48,8 +48,9 @@ def forged(kind, r, owners, iteration):
     if kind is ParticleBest:
         return ParticleBest(robot_id=r, particle_id=p, iteration=iteration, position=w,
                             performance=1.0, evaluations=1)
-    if kind is EvaluationRecord:   # kind 2 while learning: a final-selection candidate
-        return EvaluationRecord(robot_id=r, particle_id=p, iteration=iteration, kind=2,
+    if kind is EvaluationRecord:   # a final-selection candidate
+        return EvaluationRecord(robot_id=r, particle_id=p, iteration=iteration,
+                                kind=EvaluationRecord.KIND_SELECT,
                                 performance=1.0, duration=30.0, steps=469, weights=w)
     return LearningStatus(robot_id=r, iteration=iteration, phase=LearningStatus.PHASE_DONE,
                           best_performance=1.0, best_evaluations=1)

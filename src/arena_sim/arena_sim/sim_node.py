@@ -89,6 +89,14 @@ class ArenaSim(Node):
                                         1, 100)).value
         arena = p('arena_size', 3.0, _fdesc('side of the square arena [m]', 0.5, 100.0)).value
         seed = p('seed', 0, _idesc('seed of the world generator: one seed gives one run')).value
+        final_test = p('final_test', '', ParameterDescriptor(
+            description="a test of the final protocol ('alone' or 'team'; its streams: "
+                        "seeds.final_test_seed); '' = the run seed's own")).value
+        try:
+            seed = seeds.final_test_seed(seed, final_test)
+        except ValueError as e:
+            self.get_logger().fatal(str(e))
+            raise SystemExit(2)
         slip = p('slip_noise', 0.1, _fdesc('relative uniform wheel slip per step', 0.0, 1.0)).value
         ir_noise = p('ir_noise', 0.05, _fdesc('IR noise amplitude at max range', 0.0, 1.0)).value
         dt = p('control_dt', CONTROL_DT, _fdesc('control step [s]', 0.001, 1.0)).value

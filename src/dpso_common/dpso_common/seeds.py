@@ -51,14 +51,17 @@ def teleport_rng(seed, robot):
     return np.random.default_rng(key(seed) + [TELEPORT_BASE + int(robot)])
 
 
-def alone_test_seed(seed):
-    """Seed of the final protocol's test of the selected controller on one robot alone."""
-    return tuple(key(seed)) + (1,)
+FINAL_TESTS = {'alone': 1, 'team': 2}
 
 
-def team_test_seed(seed):
-    """Seed of the final protocol's test of the selected controller on the whole team."""
-    return tuple(key(seed)) + (2,)
+def final_test_seed(seed, test):
+    """Seed of a test of the final protocol's selected controller: 'alone' (one robot) or
+    'team' (every robot running it); '' is the run seed itself (no test)."""
+    if not test:
+        return seed
+    if test not in FINAL_TESTS:
+        raise ValueError(f"final test must be one of {sorted(FINAL_TESTS)} or '', not {test!r}")
+    return tuple(key(seed)) + (FINAL_TESTS[test],)
 
 
 def start_offsets(seed, robots, spread):

@@ -16,8 +16,8 @@ def behaviour_panels(weights, seed, team_robots=10, eval_seconds=30.0, shuffle_s
     world the run learned in (IR model, bumper)."""
     from arena_sim.world import WorldConfig
     panels = []
-    for label, n, s in (('alone', 1, seeds.alone_test_seed(seed)),
-                        (f'{team_robots} robots', team_robots, seeds.team_test_seed(seed))):
+    for label, n, s in (('alone', 1, seeds.final_test_seed(seed, 'alone')),
+                        (f'{team_robots} robots', team_robots, seeds.final_test_seed(seed, 'team'))):
         wcfg = WorldConfig(n_robots=n, ir_model=ir_model, bumper_radius=bumper_radius)
         r = evaluate_fixed(weights, s, n, 1, shuffle=shuffle, eval_seconds=eval_seconds,
                            shuffle_seconds=shuffle_seconds, world_config=wcfg, record_poses=True)

@@ -42,9 +42,9 @@ def _slice(args):
     common = dict(shuffle=c.shuffle, eval_seconds=c.eval_seconds,
                   shuffle_seconds=c.shuffle_seconds)
     c0 = time.process_time()
-    evaluate_fixed_batch(w, [seeds.alone_test_seed(x.seed) for x in cfgs], 1, test_repeats,
+    evaluate_fixed_batch(w, [seeds.final_test_seed(x.seed, 'alone') for x in cfgs], 1, test_repeats,
                          world_config=c.world_config(1), **common)
-    evaluate_fixed_batch(w, [seeds.team_test_seed(x.seed) for x in cfgs], 10, test_repeats,
+    evaluate_fixed_batch(w, [seeds.final_test_seed(x.seed, 'team') for x in cfgs], 10, test_repeats,
                          world_config=c.world_config(10), **common)
     final = (time.process_time() - c0) / n
     scale_learn = (1 + 2 * PAPER['iterations'] + 5) / (1 + 2 * iterations)

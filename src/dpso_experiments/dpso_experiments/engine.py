@@ -23,11 +23,10 @@ personal-best average, mean = mean of those averages (the paper's "average swarm
 performance"), diversity of the particle positions just evaluated (swarm_metrics.diversity),
 neighbour counts at the end of the iteration's last evaluation.
 
-Final protocol (paper Sec. 3.1): every candidate (the personal bests) is evaluated
-final_select_repeats x eval_seconds by the agents' selection stage (each robot tests its own
-particles, the team running together as during learning); the highest mean wins (ties -> lowest
-particle id). The winner is then tested final_test_repeats x eval_seconds on one robot alone and
-on `robots_final_team` (10) robots all running it (evaluate_fixed).
+History rows, the selection rule, the final tests' seeds and the result schema are those of
+protocol.py (shared with the ROS orchestrator). The selection means are the agents' own; the
+winner is tested final_test_repeats x eval_seconds on one robot alone and on `final_team_robots`
+(10) robots all running it (evaluate_fixed).
 """
 import math
 import time
@@ -44,10 +43,11 @@ from dpso_robot.agent import Agent, AgentConfig, FixedSchedule
 from dpso_robot.learner import RobotLearner, assign_particles
 from dpso_robot.pso import PsoParams
 from dpso_robot.stepper import SwarmStepper
-from dpso_robot.swarm_metrics import diversity
 from relpos_emulator.model import RelPosConfig, exact, measure
 
 from dpso_robot import relpos_rounds as rounds
+
+from . import protocol
 
 RELPOS_HZ = 15.0
 NEIGHBOUR_RADII = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)   # Table 2: true counts recorded for each
@@ -249,23 +249,21 @@ class _Learning:
     def record_iteration(self, k):
         cfg, n, world = self.cfg, self.cfg.robots, self.world
         parts = [p for a in self.agents for _, p in sorted(a.learner.particles.items())]
-        perf = np.array([p.best_performance for p in parts])
+        row = protocol.history_row(k, [p.best_performance for p in parts],
+                                   [p.position for p in parts])
         ranges, d = self.relpos.latest()
         radius = cfg.radius
         meas = [sum(1 for j, r in ranges[i].items() if j != i and r <= radius) for i in range(n)]
         off = ~np.eye(n, dtype=bool)
         true_by_r = {str(rr): float(((d <= rr) & off).sum(axis=1).mean()) for rr in NEIGHBOUR_RADII}
-        self.history.append({
-            'iteration': k,
-            'best': float(perf.max()), 'mean': float(perf.mean()),
-            'diversity': diversity(np.array([p.position for p in parts])),
+        self.history.append(dict(row, **{
             'neighbours_measured': float(np.mean(meas)),
             'neighbours_true': float(((d <= radius) & off).sum(axis=1).mean()),
             'neighbours_true_by_radius': true_by_r,
             'relpos_age': float(world.time - self.relpos.snap_time),
             'sim_seconds': float(world.time),
             'wall_seconds': float(time.perf_counter() - self.t0),
-        })
+        }))
         if self.progress is not None:
             self.progress(k, cfg.iterations)
 
@@ -342,31 +340,24 @@ def run_batch(cfgs, progress=None):
         for cfg, run in zip(cfgs, runs):
             if not cfg.final:
                 continue
-            sel = run.selection
-            pid = min(sel, key=lambda p: (-sel[p], p))
+            pid = protocol.selected(run.selection)
             owner = next(g for g in run.agents if pid in g.learner.particles)
             weights.append(owner.learner.particles[pid].best_position.copy())
             best.append(pid)
         common = dict(repeats=c0.final_test_repeats, eval_seconds=c0.eval_seconds,
                       shuffle_seconds=c0.shuffle_seconds, shuffle=c0.shuffle)
         fc = [c for c in cfgs if c.final]
-        alone = evaluate_fixed_batch(weights, [seeds.alone_test_seed(c.seed) for c in fc], 1,
+        alone = evaluate_fixed_batch(weights, [seeds.final_test_seed(c.seed, 'alone') for c in fc], 1,
                                      world_config=c0.world_config(1), **common)
-        team = evaluate_fixed_batch(weights, [seeds.team_test_seed(c.seed) for c in fc],
+        team = evaluate_fixed_batch(weights, [seeds.final_test_seed(c.seed, 'team') for c in fc],
                                     c0.final_team_robots,
                                     world_config=c0.world_config(c0.final_team_robots), **common)
         j = 0
         for a, cfg in enumerate(cfgs):
             if not cfg.final:
                 continue
-            sel = runs[a].selection
-            outs[a]['final'] = {
-                'best_weights': [float(x) for x in weights[j]], 'selected_particle': int(best[j]),
-                'selection_means': {str(k): float(v) for k, v in sorted(sel.items())},
-                'alone_mean': alone[j]['mean'], 'alone_sem': alone[j]['sem'],
-                'team_mean': team[j]['mean'], 'team_sem': team[j]['sem'],
-                'alone_runs': alone[j]['run_means'], 'team_runs': team[j]['run_means'],
-            }
+            outs[a]['final'] = protocol.final_result(weights[j], best[j], runs[a].selection,
+                                                     alone[j], team[j])
             j += 1
     total = time.perf_counter() - t0
     for out in outs:
@@ -413,11 +404,8 @@ def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
     out = []
     for a in range(len(seeds_)):
         sc = np.array([s.scores for s in scheds[a * n_robots:(a + 1) * n_robots]]).T
-        run_means = sc.mean(axis=1)
-        sem = float(run_means.std(ddof=1) / np.sqrt(len(run_means))) if len(run_means) > 1 \
-            else 0.0
-        out.append({'scores': sc.tolist(), 'run_means': run_means.tolist(),
-                    'mean': float(run_means.mean()), 'sem': sem, 'sim_seconds': float(world.time)})
+        out.append(dict(protocol.final_test_result(sc), scores=sc.tolist(),
+                        sim_seconds=float(world.time)))
         if record_poses:
             out[-1]['t'] = np.array([t for t, _ in track])
             out[-1]['poses'] = np.array([p[a] for _, p in track])

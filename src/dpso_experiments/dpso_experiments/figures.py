@@ -1,13 +1,14 @@
 """Statistics (mean and standard error, Mann-Whitney U) and figures drawn like the paper's."""
 import numpy as np
 
+from .protocol import standard_error
+
 
 def mean_sem(x):
     x = np.asarray(x, dtype=float)
     if x.size == 0:
         return float('nan'), float('nan')
-    sem = float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else 0.0
-    return float(x.mean()), sem
+    return float(x.mean()), float(standard_error(x))
 
 
 def mwu(x, y):
@@ -94,7 +95,7 @@ def curve_figure(path, curves, ylabel, title, hline=None):
     styles = ['-', '--', ':', '-.']
     for j, (name, a) in enumerate(curves.items()):
         m = a.mean(axis=0)
-        s = a.std(axis=0, ddof=1) / np.sqrt(a.shape[0]) if a.shape[0] > 1 else np.zeros_like(m)
+        s = standard_error(a, axis=0)
         it = np.arange(a.shape[1])
         ax.plot(it, m, styles[j % 4], color='black', label=name)
         ax.fill_between(it, m - s, m + s, color='0.8', alpha=0.6, linewidth=0)

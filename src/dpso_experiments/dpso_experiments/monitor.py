@@ -1,5 +1,6 @@
 """Listens to the swarm channel of a distributed run: evaluation records, particle bests and
-learning status. Builds the per-iteration history (best, mean, diversity) from them.
+learning status. Builds the per-iteration history (protocol.history_row) from them; an
+evaluation's kind (new, best, select, fixed) is the one its record says.
 
 It checks everything as strictly as the robots do: the content (dpso_robot.validation), then
 the sender's signature, rate and replay (dpso_robot.signing); rejected messages are counted
@@ -12,9 +13,11 @@ from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
 from dpso_common import diagnostics, qos
 from dpso_robot import signing, validation
 from dpso_robot.learner import assign_particles
-from dpso_robot.swarm_metrics import diversity
 
-KIND_NAME = {0: 'new', 1: 'best', 2: 'fixed'}
+from . import protocol
+
+KIND_NAME = {EvaluationRecord.KIND_NEW: 'new', EvaluationRecord.KIND_BEST: 'best',
+             EvaluationRecord.KIND_SELECT: 'select', EvaluationRecord.KIND_FIXED: 'fixed'}
 
 
 class SwarmMonitor(Node):
@@ -83,9 +86,7 @@ class SwarmMonitor(Node):
             return self._reject(bad, 'evaluation record')
         self.verifier.commit(m)
         self.records_of[key] = self.records_of.get(key, 0) + 1
-        kind = KIND_NAME.get(m.kind, '?')
-        if kind == 'fixed' and self.phase == 'learn':
-            kind = 'select'
+        kind = KIND_NAME[m.kind]        # validated above
         rec = dict(phase=self.phase, robot=m.robot_id,
                    particle=-1 if m.particle_id == 65535 else m.particle_id,
                    iteration=m.iteration, kind=kind, performance=m.performance,
@@ -129,18 +130,17 @@ class SwarmMonitor(Node):
                    if e['phase'] == phase and (kind is None or e['kind'] == kind))
 
     def history(self):
-        """Per complete iteration: best and mean of the personal-best averages, diversity of
-        the particles' positions evaluated in that iteration."""
+        """protocol.history_row of every complete iteration (diversity None while some
+        position evaluated in it is missing)."""
         out = []
         for it in sorted(self.bests):
             b = self.bests[it]
             if len(b) < self.swarm_size:
                 continue
-            perf = [v[0] for v in b.values()]
             pos = self.positions.get(it, {})
-            div = diversity(np.array(list(pos.values()))) if len(pos) == self.swarm_size else None
-            out.append(dict(iteration=it, best=float(max(perf)), mean=float(np.mean(perf)),
-                            diversity=div))
+            out.append(protocol.history_row(
+                it, [b[p][0] for p in sorted(b)],
+                [pos[p] for p in sorted(pos)] if len(pos) == self.swarm_size else None))
         return out
 
     def final_best(self):

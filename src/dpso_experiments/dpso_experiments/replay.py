@@ -24,7 +24,7 @@ from dpso_common.khepera import AXLE_LENGTH, WHEEL_RADIUS
 from . import trajectories as tj
 from .bag import read_messages
 
-LEARN_KINDS = (0, 1)      # EvaluationRecord KIND_NEW, KIND_BEST
+LEARN_KINDS = (0, 1, 3)   # EvaluationRecord KIND_NEW, KIND_BEST, KIND_SELECT
 
 
 def _t(h):

@@ -1,5 +1,7 @@
 """The phases of a distributed run: learning, then the end protocol (Sec. 3.1): selection of
-the best candidate (5 runs each), 40 runs of it alone, 40 runs with the whole team running it."""
+the best candidate (5 runs each), 40 runs of it alone, 40 runs with the whole team running it.
+What is evaluated, the selection rule, the tests' seeds and the result are protocol.py's (the
+headless engine's too)."""
 import csv
 import json
 import os
@@ -7,7 +9,6 @@ import shutil
 import signal
 import time
 
-import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -15,9 +16,10 @@ from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
 from dpso_common import seeds
+from dpso_robot.agent import selection_means
 from dpso_robot.signing import provision_run
 
-from . import pose_log, trajectories
+from . import pose_log, protocol, trajectories
 from .monitor import SwarmMonitor
 from .plots import plot_history
 from .processes import ProcessGroup
@@ -76,18 +78,18 @@ class SwarmRun:
         os.replace(tmp, self.pids_path)
 
     # --- children ------------------------------------------------------------------
-    def start_sim(self, robots, seed):
+    def start_sim(self, robots, **extra):
         o = self.o
         self.procs.start('arena_sim', [executable('arena_sim', 'arena_sim')] + ros_args(dict(
-            robots=robots, seed=seed, mode=o.mode, realtime_factor=o.realtime_factor,
+            robots=robots, seed=o.seed, **extra, mode=o.mode, realtime_factor=o.realtime_factor,
             ir_model=o.ir_model, bumper_radius=o.bumper_radius,
             step_timeout=o.step_timeout, clock_every=o.clock_every, wait_for_recorder=o.record,
             rejections_file=os.path.join(self.state_dir, 'rejections_arena_sim.json'))))
 
-    def start_relpos(self, robots, seed):
+    def start_relpos(self, robots):
         o = self.o
         self.procs.start('relpos_emulator', [executable('relpos_emulator', 'relpos_emulator')]
-                         + ros_args(dict(robots=robots, seed=seed, occlusion=o.occlusion,
+                         + ros_args(dict(robots=robots, seed=o.seed, occlusion=o.occlusion,
                                          max_range=o.relpos_max_range, use_sim_time=True,
                                          range_noise=o.relpos_range_noise,
                                          bearing_noise_deg=3.0 if o.relpos_range_noise else 0.0,
@@ -151,11 +153,10 @@ class SwarmRun:
     # --- phases ----------------------------------------------------------------------
     def learn(self):
         o = self.o
-        k = o.particles // o.robots
         final = 0 if o.skip_final else o.final_select_repeats
-        total = o.robots * (k * (1 + 2 * o.iterations) + k * final)
-        self.start_sim(o.robots, o.seed)
-        self.start_relpos(o.robots, o.seed)
+        total = sum(protocol.evaluation_plan(o.robots, o.particles, o.iterations, final))
+        self.start_sim(o.robots)
+        self.start_relpos(o.robots)
         for r in range(o.robots):
             self.start_robot(r, o.robots, state_dir=self.state_dir)
         m = self.monitor
@@ -184,13 +185,14 @@ class SwarmRun:
         bar.close()
         self.procs.stop()
 
-    def test_fixed(self, weights, robots, label, seed):
+    def test_fixed(self, weights, robots, label):
+        """One test of the final protocol, label 'alone' or 'team' (its seeds: protocol.py)."""
         o = self.o
         self.monitor.reset(robots, label, max_records=2 * o.final_test_repeats)
-        self.start_sim(robots, seed)
+        self.start_sim(robots, final_test=label)
         for r in range(robots):
             self.start_robot(r, robots, mode='test', test_weights=list(weights),
-                             test_repeats=o.final_test_repeats)
+                             test_repeats=o.final_test_repeats, final_test=label)
         total = robots * o.final_test_repeats
         bar = tqdm(total=total, desc=label, unit='eval', dynamic_ncols=True, mininterval=1.0)
 
@@ -200,29 +202,27 @@ class SwarmRun:
                   {f'robot_{r}' for r in range(robots)})
         bar.close()
         self.procs.stop()
-        ev = [e for e in self.monitor.evaluations if e['phase'] == label]
-        # run j of the team = mean over robots of their j-th evaluation
         per_robot = {}
-        for e in ev:
-            per_robot.setdefault(e['robot'], []).append(e['performance'])
-        runs = np.mean([v[:o.final_test_repeats] for v in per_robot.values()], axis=0)
-        return dict(mean=float(np.mean(runs)), sem=float(np.std(runs, ddof=1) / np.sqrt(len(runs)))
-                    if len(runs) > 1 else 0.0, runs=[float(x) for x in runs])
+        for e in self.monitor.evaluations:
+            if e['phase'] == label:
+                per_robot.setdefault(e['robot'], []).append(e['performance'])
+        # scores: repeats x robots, in robot order
+        return protocol.final_test_result(
+            [list(x) for x in zip(*(per_robot[r][:o.final_test_repeats]
+                                    for r in sorted(per_robot)))])
 
     def final_protocol(self):
-        sel = [e for e in self.monitor.evaluations if e['kind'] == 'select']
-        means, weights = {}, {}
-        for e in sel:
-            means.setdefault(e['particle'], []).append(e['performance'])
-            weights[e['particle']] = e['weights']
-        avg = {p: float(np.mean(v)) for p, v in means.items()}
-        best = max(avg, key=lambda p: (avg[p], -p))
+        scores, weights = {}, {}
+        for e in self.monitor.evaluations:
+            if e['kind'] == 'select':
+                scores.setdefault(e['particle'], []).append(e['performance'])
+                weights[e['particle']] = e['weights']
+        means = selection_means(scores)
+        best = protocol.selected(means)
         w = weights[best]
-        alone = self.test_fixed(w, 1, 'alone', self.o.seed + 1)
-        team = self.test_fixed(w, self.o.robots, 'team', self.o.seed + 2)
-        return dict(selected_particle=int(best), selection_means={str(p): v for p, v in
-                                                                   sorted(avg.items())},
-                    best_weights=[float(x) for x in w], alone=alone, team=team)
+        alone = self.test_fixed(w, 1, 'alone')
+        team = self.test_fixed(w, self.o.robots, 'team')
+        return protocol.final_result(w, best, means, alone, team)
 
     # --- the whole run -------------------------------------------------------------------
     def execute(self):
@@ -232,7 +232,7 @@ class SwarmRun:
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         o = self.o
         final = 0 if o.skip_final else o.final_select_repeats
-        per_robot = o.particles // o.robots * (1 + 2 * o.iterations + final)
+        per_robot = max(protocol.evaluation_plan(o.robots, o.particles, o.iterations, final))
         self.monitor = SwarmMonitor(o.robots, o.particles, iterations=o.iterations,
                                     key_dir=self.key_dir, run_nonce=self.run_nonce,
                                     max_records=2 * per_robot)   # a restart may redo some

@@ -6,9 +6,10 @@ std_msgs/Header header
 uint16 robot_id            # [index, 0-based]
 uint16 particle_id         # [index]; 65535 when a fixed controller was evaluated
 uint32 iteration           # PSO iteration [count]
-uint8 KIND_NEW = 0
-uint8 KIND_BEST = 1
-uint8 KIND_FIXED = 2
+uint8 KIND_NEW = 0         # a particle's new position
+uint8 KIND_BEST = 1        # re-evaluation of its personal best
+uint8 KIND_FIXED = 2       # a fixed controller (final protocol's tests)
+uint8 KIND_SELECT = 3      # a candidate of the final selection (its personal best)
 uint8 kind
 float64 performance        # [dimensionless, 0..1]
 float64 duration           # evaluated time [s]

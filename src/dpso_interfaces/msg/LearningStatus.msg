@@ -19,7 +19,8 @@ uint8 phase
 uint16 particle_id         # particle under evaluation [index]
 uint8 KIND_NEW = 0         # the particle's new position
 uint8 KIND_BEST = 1        # re-evaluation of its personal best
-uint8 KIND_FIXED = 2       # a fixed controller (selection or final test)
+uint8 KIND_FIXED = 2       # a fixed controller (final protocol's tests)
+uint8 KIND_SELECT = 3      # a candidate of the final selection (its personal best)
 uint8 evaluation_kind
 float32 elapsed            # time into the current phase [s]
 float32 current_performance  # performance of the evaluation so far [dimensionless, 0..1]

@@ -126,7 +126,7 @@ class Agent:
         return nxt, events
 
     def selection_means(self):
-        return {pid: float(np.mean(s)) for pid, s in sorted(self.selection.items())}
+        return selection_means(self.selection)
 
     # --- internals ------------------------------------------------------------
     def _set(self, seg):
@@ -172,6 +172,11 @@ class Agent:
         self.selection = {int(k): [float(x) for x in v] for k, v in d['selection'].items()}
         self.rng.bit_generator.state = d['shuffle_rng']
         self.neighbourhoods = {int(k): v for k, v in d.get('neighbourhoods', {}).items()}
+
+
+def selection_means(scores):
+    """{particle id: mean of its final-selection scores}, in particle order."""
+    return {pid: float(np.mean(s)) for pid, s in sorted(scores.items())}
 
 
 def make_shuffle(cfg, rng, exchange=False, iteration=0):

@@ -34,7 +34,8 @@ from .pso import PsoParams
 from .state import load_latest_good, save_state
 from .stepper import SwarmStepper
 
-KIND_CODE = {'new': 0, 'best': 1, 'select': 2, 'fixed': 2}
+KIND_CODE = {'new': EvaluationRecord.KIND_NEW, 'best': EvaluationRecord.KIND_BEST,
+             'select': EvaluationRecord.KIND_SELECT, 'fixed': EvaluationRecord.KIND_FIXED}
 PHASE = {'evaluate': LearningStatus.PHASE_EVALUATING, 'shuffle': LearningStatus.PHASE_SHUFFLING,
          'done': LearningStatus.PHASE_DONE}
 NO_PARTICLE = validation.NO_PARTICLE
@@ -58,6 +59,8 @@ class RobotNode(Node):
         'radius': (1.2, 'Model B communication radius [m]'),
         'final_repeats': (5, 'final selection: evaluations per candidate (0 = skip)'),
         'seed': (0, 'run seed; streams derived in dpso_common.seeds'),
+        'final_test': ('', "'test' mode: which test of the final protocol ('alone' or 'team'; "
+                           "its streams: seeds.final_test_seed); '' = the run seed's own"),
         'control_dt': (khepera.CONTROL_DT, 'expected interval of the IR readings [s]'),
         'max_speed': (khepera.MAX_WHEEL_SPEED, 'wheel speed cap [m/s]'),
         'axle_length': (diff_drive.AXLE_LENGTH, 'wheel separation [m]'),
@@ -113,9 +116,14 @@ class RobotNode(Node):
                           final_repeats=int(p['final_repeats']), max_speed=float(p['max_speed']))
         self.cfg = cfg
         if p['mode'] == 'test':
+            try:
+                seed = seeds.final_test_seed(p['seed'], p['final_test'])
+            except ValueError as e:
+                self.get_logger().fatal(str(e))
+                raise SystemExit(2)
             self.schedule = FixedSchedule(np.array(p['test_weights'], dtype=float),
                                           int(p['test_repeats']), cfg,
-                                          seeds.shuffle_rng(p['seed'], self.rid))
+                                          seeds.shuffle_rng(seed, self.rid))
             self.learner = None
         else:
             self.schedule = self._make_agent(cfg)

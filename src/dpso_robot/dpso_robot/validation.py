@@ -76,7 +76,8 @@ def check_relative_positions(ids, ranges, bearings, robots):
 
 
 NO_PARTICLE = 65535    # EvaluationRecord / LearningStatus particle_id of a fixed controller
-KINDS = (0, 1, 2)      # EvaluationRecord.kind: new, best, fixed (select while learning)
+KINDS = (0, 1, 2, 3)   # EvaluationRecord.kind: new, best, fixed, select
+FIXED = 2              # EvaluationRecord.KIND_FIXED: the only kind outside learning
 PHASES = range(7)      # LearningStatus.phase
 
 
@@ -89,13 +90,15 @@ def check_evaluation_record(robot_id, particle_id, iteration, kind, performance,
     if kind not in KINDS:
         return 'unknown_kind'
     if learning:
+        if kind == FIXED:
+            return 'fixed_while_learning'
         if particle_id not in owner_of:
             return 'unknown_particle'
         if owner_of[particle_id] != robot_id:
             return 'not_owner'
         if iterations is not None and iteration > iterations:
             return 'iteration_out_of_window'
-    elif particle_id != NO_PARTICLE or kind != 2:
+    elif particle_id != NO_PARTICLE or kind != FIXED:
         return 'not_fixed'
     if not np.all(np.isfinite(np.asarray(weights, dtype=float))):
         return 'non_finite_position'
