@@ -9,6 +9,7 @@ import time
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+HELPERS = os.path.join(ROOT, 'tests', 'ros_helpers')
 
 
 def _domain_id(offset=0):
@@ -30,6 +31,23 @@ class Processes:
                              **kw)
         self.procs.append(p)
         return p
+
+    def start_helper(self, script, *args, log_path=None, **kw):
+        """A script of tests/ros_helpers (it imports its siblings there), args as strings."""
+        env = dict(self.env, PYTHONPATH=HELPERS + os.pathsep + self.env.get('PYTHONPATH', ''))
+        return self.start([sys.executable, os.path.join(HELPERS, script), *map(str, args)],
+                          log_path=log_path, env=env, **kw)
+
+    def stop_run(self, run):
+        """End a scripts/run that is still going (a failed test) with Ctrl-C, so that it stops
+        its children (a SIGKILL would leave them running), then kill what is left."""
+        if run.poll() is None:
+            self.kill(run, signal.SIGINT)
+            try:
+                run.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                pass
+        self.kill(run)
 
     def read_until(self, p, marker, max_lines=50):
         """Output of a process started with stdout=PIPE, text=True, up to the line holding

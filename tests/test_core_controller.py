@@ -1,14 +1,25 @@
 import numpy as np
 from scipy.special import expit
 
-from dpso_robot.controller import (MAX_WHEEL_SPEED, NUM_WEIGHTS, Controller, ControllerBank,
-                                   ann_step, wheel_speeds)
+from dpso_common.khepera import MAX_WHEEL_SPEED
+from dpso_robot.controller import NUM_WEIGHTS, ControllerBank, ann_step, wheel_speeds
+
+
+def one(w):
+    """One robot's controller: a bank of size 1."""
+    return ControllerBank(np.asarray(w, dtype=float).reshape(1, -1))
+
+
+def step(bank, ir):
+    """ir (9,) -> (v_left, v_right) [m/s] of a bank of size 1."""
+    v = bank.step(np.asarray(ir, dtype=float).reshape(1, 9))
+    return float(v[0, 0]), float(v[0, 1])
 
 
 def test_zero_weights_stand_still():
-    c = Controller(np.zeros(NUM_WEIGHTS))
+    c = one(np.zeros(NUM_WEIGHTS))
     for _ in range(3):
-        assert c.step(np.random.default_rng(0).random(9)) == (0.0, 0.0)
+        assert step(c, np.random.default_rng(0).random(9)) == (0.0, 0.0)
 
 
 def test_layout_single_sensor_weight_drives_left_only():
@@ -16,12 +27,12 @@ def test_layout_single_sensor_weight_drives_left_only():
     w[3] = 2.0
     ir = np.zeros(9)
     ir[3] = 0.5
-    vl, vr = Controller(w).step(ir)
+    vl, vr = step(one(w), ir)
     assert np.isclose(vl, MAX_WHEEL_SPEED * (2 * expit(1.0) - 1))
     assert vr == 0.0
     ir2 = np.zeros(9)
     ir2[4] = 1.0                      # another sensor has no effect
-    assert Controller(w).step(ir2) == (0.0, 0.0)
+    assert step(one(w), ir2) == (0.0, 0.0)
 
 
 def test_layout_right_neuron_and_biases():
@@ -30,12 +41,12 @@ def test_layout_right_neuron_and_biases():
     w[9] = 0.7                        # left bias
     ir = np.zeros(9)
     ir[8] = 1.0
-    vl, vr = Controller(w).step(ir)
+    vl, vr = step(one(w), ir)
     assert np.isclose(vl, 0.25 * (2 * expit(0.7) - 1))
     assert np.isclose(vr, 0.25 * (2 * expit(-3.0) - 1))
     w = np.zeros(24)
     w[19] = -1.0
-    vl, vr = Controller(w).step(np.zeros(9))
+    vl, vr = step(one(w), np.zeros(9))
     assert vl == 0.0 and np.isclose(vr, 0.25 * (2 * expit(-1.0) - 1))
 
 
@@ -43,16 +54,16 @@ def test_recurrent_weights_matter_from_second_step():
     w = np.zeros(24)
     w[9] = 1.0                        # left bias
     w[22] = 4.0                       # right <- left (lateral)
-    c = Controller(w)
+    c = one(w)
     # step 1: prev = (0.5, 0.5) -> right act = 4*0.5 = 2
-    vl1, vr1 = c.step(np.zeros(9))
+    vl1, vr1 = step(c, np.zeros(9))
     s_l1 = expit(1.0)
     assert np.isclose(vr1, 0.25 * (2 * expit(2.0) - 1))
-    vl2, vr2 = c.step(np.zeros(9))
+    vl2, vr2 = step(c, np.zeros(9))
     assert np.isclose(vl2, vl1)
     assert np.isclose(vr2, 0.25 * (2 * expit(4.0 * s_l1) - 1))
     c.reset()
-    assert np.isclose(c.step(np.zeros(9))[1], vr1)
+    assert np.isclose(step(c, np.zeros(9))[1], vr1)
 
 
 def test_recurrent_self_weight_uses_previous_output():
@@ -61,12 +72,12 @@ def test_recurrent_self_weight_uses_previous_output():
     w = np.zeros(24)
     w[23] = -2.0
     w[19] = 1.0
-    c = Controller(w)
-    v1 = c.step(np.zeros(9))[1]
-    v2 = c.step(np.zeros(9))[1]
+    c = one(w)
+    v1 = step(c, np.zeros(9))[1]
+    v2 = step(c, np.zeros(9))[1]
     assert np.isclose(v1, 0.25 * (2 * expit(0.0) - 1))
     assert np.isclose(v2, 0.25 * (2 * expit(1.0 - 2.0 * 0.5) - 1))
-    v3 = c.step(np.zeros(9))[1]
+    v3 = step(c, np.zeros(9))[1]
     assert np.isclose(v3, v2)         # fixed point at s = 0.5
 
 
@@ -75,13 +86,13 @@ def test_bank_matches_single_controllers_and_no_overflow():
     W = rng.uniform(-20, 20, (4, 24))
     W[0] *= 1e3                       # huge activations must not overflow
     bank = ControllerBank(W)
-    singles = [Controller(w) for w in W]
+    singles = [one(w) for w in W]
     for _ in range(5):
         ir = rng.random((4, 9))
         v = bank.step(ir)
         assert np.all(np.isfinite(v)) and np.all(np.abs(v) <= MAX_WHEEL_SPEED)
         for i, c in enumerate(singles):
-            assert np.allclose(v[i], c.step(ir[i]))
+            assert np.allclose(v[i], step(c, ir[i]))
     bank.set_weights(2, np.zeros(24))
     bank.reset(2)
     assert np.all(bank.step(rng.random((4, 9)))[2] == 0.0)

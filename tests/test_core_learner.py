@@ -6,7 +6,8 @@ import pytest
 from dpso_robot.learner import BestRecord, RobotLearner, assign_particles
 from dpso_robot.pso import PsoParams, consider_new, init_particle, move
 from dpso_robot.neighbourhood import best_of, lbest
-from dpso_robot.selection import select_best
+from dpso_experiments.protocol import selected
+from dpso_robot.agent import selection_means
 
 P = PsoParams()
 
@@ -77,7 +78,10 @@ def test_two_robot_cycle_with_exchange():
     for _ in range(3):
         run_iteration(Ls, rng)
     assert Ls[0].iteration == Ls[1].iteration == 5
-    assert Ls[0].swarm_best().performance == Ls[1].swarm_best().performance
+    # both robots know every particle's best: the same swarm best
+    assert all(sorted(L.known_bests) == list(range(10)) for L in Ls)
+    assert max(r.performance for r in Ls[0].known_bests.values()) == \
+        max(r.performance for r in Ls[1].known_bests.values())
     assert Ls[0].best_record().particle_id in range(5)
 
 
@@ -158,6 +162,13 @@ def noisy(x, rng):
     return true_f(x) + 0.05 * rng.standard_t(2)
 
 
+def final_selection(cands, evaluate, repeats, rng):
+    """The paper's final selection as the agents run it: each candidate `repeats` times, in id
+    order; the highest mean wins (protocol.selected)."""
+    scores = {p: [evaluate(cands[p], rng) for _ in range(repeats)] for p in sorted(cands)}
+    return selected(selection_means(scores))
+
+
 def noise_resistant(seed):
     rng = np.random.default_rng(seed)
     L = RobotLearner(0, list(range(10)), P, 'lbest', 0.0, rng)
@@ -168,8 +179,8 @@ def noise_resistant(seed):
         if it < ITER:
             L.move()
     cands = {p: q.best_position for p, q in L.particles.items()}
-    picked, _ = select_best(cands, noisy, 5, rng=rng)
-    return true_f(L.swarm_best().position), true_f(cands[picked])
+    picked = final_selection(cands, noisy, 5, rng)
+    return true_f(L.best_record().position), true_f(cands[picked])   # it owns every particle
 
 
 def standard(seed):
@@ -184,7 +195,7 @@ def standard(seed):
             cand = {j: (parts[j].best_position, parts[j].best_performance) for j in lbest(p.id, 10) + [p.id]}
             move(p, parts[best_of(cand)].best_position, P, rng)
     own = min(parts, key=lambda p: (-p.best_performance, p.id))
-    picked, _ = select_best({p.id: p.best_position for p in parts}, noisy, 5, rng=rng)
+    picked = final_selection({p.id: p.best_position for p in parts}, noisy, 5, rng)
     return true_f(own.best_position), true_f(parts[picked].best_position)
 
 
@@ -195,17 +206,3 @@ def test_noise_resistance_pays():
     assert nr[:, 0].mean() - st[:, 0].mean() > 0.1
     # after the paper's 5-repeat final selection: observed ~+0.05; require > 0
     assert nr[:, 1].mean() > st[:, 1].mean()
-
-
-def test_select_best_means_and_ties():
-    calls = []
-
-    def ev(w, rng):
-        calls.append(float(w[0]))
-        return float(w[0]) + rng.uniform(-0.01, 0.01)
-
-    best, means = select_best({2: [0.5], 0: [0.9], 1: [0.9001]}, ev, 5, rng=np.random.default_rng(0))
-    assert calls == [0.9] * 5 + [0.9001] * 5 + [0.5] * 5
-    assert set(means) == {0, 1, 2} and abs(means[2] - 0.5) < 0.01
-    assert best in (0, 1)
-    assert select_best({3: [1.0], 1: [1.0]}, lambda w, r: 0.5, rng=None)[0] == 1

@@ -1,8 +1,16 @@
 import numpy as np
+import pytest
 
-from dpso_robot.performance import PerformanceAccumulator, performance_of
+from dpso_common.khepera import MAX_WHEEL_SPEED as M
+from dpso_robot.performance import PerformanceAccumulator
 
-M = 0.25
+
+def performance_of(v, ir):
+    """F of one robot's evaluation: wheel speeds (T, 2) [m/s], IR readings (T, 9)."""
+    acc = PerformanceAccumulator(n=1, max_speed=M)
+    for t in range(len(v)):
+        acc.add(np.asarray(v[t], dtype=float).reshape(1, 2), np.asarray(ir[t]).reshape(1, 9))
+    return float(acc.performance()[0])
 
 
 def test_straight_full_speed_no_obstacle_is_one():
@@ -34,28 +42,32 @@ def test_worked_example_time_averages():
     assert np.isclose(performance_of(v, ir), V * (1 - np.sqrt(dv)) * (1 - i))
 
 
-def test_always_in_unit_interval_even_with_slip():
-    rng = np.random.default_rng(3)
-    acc = PerformanceAccumulator(n=20, max_speed=M)
-    for _ in range(30):
-        acc.add(rng.uniform(-2 * M, 2 * M, (20, 2)), rng.uniform(-0.1, 1.1, (20, 9)))
-        f = acc.performance()
-        assert np.all((f >= 0) & (f <= 1))
-    for _ in range(100):
-        T = rng.integers(1, 20)
-        f = performance_of(rng.uniform(-3 * M, 3 * M, (T, 2)), rng.uniform(-0.2, 1.2, (T, 9)))
-        assert 0.0 <= f <= 1.0
+def test_each_steps_terms_are_capped_before_averaging():
+    """REFERENCE.md: V and dv are time averages of per-step values clipped to [0, 1], and so is
+    each sensor's reading (slip and noise can exceed the limits)."""
+    z = np.zeros((2, 9))
+    # one step at twice the cap counts as full speed, not double: V = (1 + 0) / 2
+    assert performance_of(np.array([[2 * M, 2 * M], [0.0, 0.0]]), z) == 0.5
+    # a turn of twice the cap is a full turn: dv = (1 + 0) / 2 with V = 1
+    f = performance_of(np.array([[2 * M, -2 * M], [M, M]]), z)
+    assert f == pytest.approx(1.0 - np.sqrt(0.5))
+    # readings below 0 count as 0, above 1 as 1: i = (0 + 0.9) / 2 and (1 + 0.5) / 2
+    ir = np.zeros((2, 9))
+    ir[:, 4] = [-0.5, 0.9]
+    assert performance_of(np.full((2, 2), M), ir) == pytest.approx(1.0 - 0.45)
+    ir[:, 4] = [1.5, 0.5]
+    assert performance_of(np.full((2, 2), M), ir) == pytest.approx(1.0 - 0.75)
 
 
-def test_accumulator_matches_series_and_resets():
+def test_accumulator_robots_are_independent_and_reset():
     rng = np.random.default_rng(4)
     acc = PerformanceAccumulator(n=3)
     assert np.array_equal(acc.performance(), np.zeros(3))
     vs, irs = rng.uniform(-M, M, (10, 3, 2)), rng.random((10, 3, 9))
     for t in range(10):
         acc.add(vs[t], irs[t])
-    for k in range(3):
-        assert np.isclose(acc.performance()[k], performance_of(vs[:, k], irs[:, k]))
+    for k in range(3):          # each robot's F is the one it has alone
+        assert acc.performance()[k] == performance_of(vs[:, k], irs[:, k])
     acc.reset(1)
     assert acc.steps.tolist() == [10, 0, 10] and acc.performance()[1] == 0.0
     acc.add(np.full((3, 2), M), np.zeros((3, 9)))

@@ -18,8 +18,8 @@ from dpso_robot.learner import RobotLearner
 from dpso_robot.pso import PsoParams
 from dpso_common import seeds
 from dpso_robot.state import CorruptStateError, load_state, save_state
+from run_files import counts, read_json, wait_for
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 ROBOTS, ITERATIONS, EVAL_S, SEED = 4, 10, 3.0, 11
 # The faulty run goes at 5 x real time (not lockstep, which would finish in seconds) so that
 # the injection and the kills happen while it learns; the clean run is the same in lockstep.
@@ -33,43 +33,6 @@ def run_cmd(out, config=None):
             '--particles', str(ROBOTS), '--iterations', str(ITERATIONS), '--eval-seconds',
             str(EVAL_S), '--seed', str(SEED), '--skip-final', '--on-child-exit', 'restart',
             '--out', str(out)]
-
-
-def read_json(path):
-    try:
-        with open(path) as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return None
-
-
-def wait_for(cond, timeout, what, alive=None):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = cond()
-        if v:
-            return v
-        if alive is not None and alive.poll() is not None:
-            raise AssertionError(f'run ended while waiting for {what}')
-        time.sleep(0.1)
-    raise AssertionError(f'timed out waiting for {what}')
-
-
-def counts(out, receiver):
-    d = read_json(os.path.join(out, 'state', f'rejections_{receiver}.json'))
-    return {} if d is None else d['rejected']
-
-
-def stop_run(processes, run):
-    """End a run that is still going (a failed test) with Ctrl-C, so that it stops its
-    children (a SIGKILL would leave them running), then kill what is left."""
-    if run.poll() is None:
-        processes.kill(run, signal.SIGINT)
-        try:
-            run.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            pass
-    processes.kill(run)
 
 
 def kill_child(out, name):
@@ -90,12 +53,8 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
         inj = tmp_path / 'injected.json'
         wait_for(lambda: all(os.path.exists(out / 'logs' / f'robot_{r}.log')
                              for r in range(ROBOTS)), 60, 'robot processes', run)
-        p = processes.start([sys.executable, os.path.join(HERE, 'ros_helpers', 'injector.py'),
-                             str(ROBOTS), str(ROBOTS), str(ROUNDS), str(inj),
-                             str(out / 'keys')],
-                            log_path=str(tmp_path / 'injector.log'),
-                            env=dict(ros_env, PYTHONPATH=os.path.join(HERE, 'ros_helpers') +
-                                     os.pathsep + ros_env.get('PYTHONPATH', '')))
+        p = processes.start_helper('injector.py', ROBOTS, ROBOTS, ROUNDS, inj, out / 'keys',
+                                   log_path=str(tmp_path / 'injector.log'))
         assert p.wait(timeout=90) == 0, (tmp_path / 'injector.log').read_text()[-2000:]
         injected = read_json(inj)
         expected = injected['expected']
@@ -122,7 +81,7 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
             killed.append((name, kill_child(out, name)))
         rc = run.wait(timeout=240)
     finally:
-        stop_run(processes, run)
+        processes.stop_run(run)
     log_text = (tmp_path / 'faulty.log').read_text()
     assert rc == 0, log_text[-3000:]
     s = read_json(out / 'summary.json')

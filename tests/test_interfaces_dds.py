@@ -8,15 +8,11 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, 'ros_helpers'))
 
 
-def test_every_message_crosses_dds_intact(processes, ros_env):
+def test_every_message_crosses_dds_intact(processes):
     from messages import SAMPLES, make, to_plain
-    script = os.path.join(HERE, 'ros_helpers', 'pubsub.py')
-    env = dict(ros_env, PYTHONPATH=os.path.join(HERE, 'ros_helpers') + os.pathsep
-               + ros_env.get('PYTHONPATH', ''))
-    processes.env = env
-    processes.start([sys.executable, script, 'pub'])
-    sub = processes.start([sys.executable, script, 'sub'], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True)
+    processes.start_helper('pubsub.py', 'pub')
+    sub = processes.start_helper('pubsub.py', 'sub', stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
     out, err = sub.communicate(timeout=60)
     got = {}
     for line in out.splitlines():

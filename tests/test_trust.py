@@ -8,9 +8,8 @@ import os
 import stat
 import sys
 
-from test_faults import counts, read_json, stop_run, wait_for
+from run_files import counts, read_json, wait_for
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 ROBOTS, ITERATIONS, EVAL_S, SEED, ROUNDS = 4, 6, 2.0, 3, 3
 SELECT, TESTS = 1, 2
 # 2 x real time: learning lasts about 35 s of wall time, long enough for the flood
@@ -32,12 +31,8 @@ def test_forgeries_never_reach_learning_or_results(tmp_path, ros_env, processes)
         wait_for(lambda: all(os.path.exists(out / 'logs' / f'robot_{r}.log')
                              for r in range(ROBOTS)), 60, 'robot processes', run)
         report = tmp_path / 'forged.json'
-        p = processes.start([sys.executable, os.path.join(HERE, 'ros_helpers', 'forger.py'),
-                             str(ROBOTS), str(ROBOTS), str(ROUNDS), str(report),
-                             str(out / 'keys')],
-                            log_path=str(tmp_path / 'forger.log'),
-                            env=dict(ros_env, PYTHONPATH=os.path.join(HERE, 'ros_helpers') +
-                                     os.pathsep + ros_env.get('PYTHONPATH', '')))
+        p = processes.start_helper('forger.py', ROBOTS, ROBOTS, ROUNDS, report, out / 'keys',
+                                   log_path=str(tmp_path / 'forger.log'))
         assert p.wait(timeout=120) == 0, (tmp_path / 'forger.log').read_text()[-2000:]
         forged = read_json(report)
         expected = forged['expected']
@@ -49,7 +44,7 @@ def test_forgeries_never_reach_learning_or_results(tmp_path, ros_env, processes)
             raise AssertionError(f'expected {expected}\ngot {[counts(out, n) for n in robots]}')
         rc = run.wait(timeout=300)
     finally:
-        stop_run(processes, run)
+        processes.stop_run(run)
     assert rc == 0, (tmp_path / 'run.log').read_text()[-3000:]
     s = read_json(out / 'summary.json')
     print('TRUST REPORT', json.dumps(dict(sent=forged['sent'], rejected=s['rejected'])))

@@ -54,10 +54,6 @@ ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 
          'real-robot']
 EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
 
-LABELS = {'sim_team10_lbest': 'lbest', 'sim_model_a': 'Model A', 'sim_model_b_r1.2': 'Model B',
-          'real_lbest': 'lbest', 'real_model_a': 'Model A', 'real_model_b_r1.0': 'Model B'}
-
-
 def is_real(condition):
     """Real-robot-style conditions (Figs. 10, 11): --real-runs runs each."""
     return condition.startswith('real_')

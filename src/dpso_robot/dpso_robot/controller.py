@@ -12,7 +12,7 @@ Wheel speed = max_speed * (2 s - 1) in m/s.
 import numpy as np
 from scipy.special import expit
 
-from dpso_common.khepera import MAX_WHEEL_SPEED, NUM_SENSORS
+from dpso_common.khepera import MAX_WHEEL_SPEED
 
 NUM_WEIGHTS = 24
 INITIAL_OUTPUT = 0.5
@@ -85,22 +85,3 @@ class ControllerBank:
         """ir (n, 9) in [0, 1] -> wheel speeds (n, 2) [m/s], a new array."""
         ann_step(self.weights, np.asarray(ir, dtype=float), self.prev, out=self.prev)
         return wheel_speeds(self.prev, self.max_speed)
-
-
-class Controller:
-    """Controller of one robot (a ControllerBank of size 1)."""
-
-    def __init__(self, weights, max_speed=MAX_WHEEL_SPEED):
-        self._bank = ControllerBank(np.asarray(weights, dtype=float).reshape(1, -1), max_speed)
-
-    @property
-    def weights(self):
-        return self._bank.weights[0]
-
-    def reset(self):
-        self._bank.reset()
-
-    def step(self, ir):
-        """ir (9,) in [0, 1] -> (v_left, v_right) [m/s]."""
-        v = self._bank.step(np.asarray(ir, dtype=float).reshape(1, NUM_SENSORS))
-        return float(v[0, 0]), float(v[0, 1])

@@ -190,10 +190,6 @@ class RobotLearner:
         """Best known record among own particles (None before the first finish)."""
         return self._best([self.known_bests[p] for p in self.particles if p in self.known_bests])
 
-    def swarm_best(self):
-        """Best over all known bests (own and received)."""
-        return self._best(list(self.known_bests.values()))
-
     # --- persistence -------------------------------------------------------
     def to_dict(self):
         return {

@@ -53,18 +53,3 @@ class PerformanceAccumulator:
         V, dv, i = self.terms()
         f = V * (1.0 - np.sqrt(dv)) * (1.0 - i)
         return np.where(self.steps > 0, np.clip(f, 0.0, 1.0), 0.0)
-
-
-def performance_of(v_series, ir_series, max_speed=MAX_WHEEL_SPEED):
-    """F of one robot from wheel speeds (T, 2) [m/s] and IR readings (T, 9)."""
-    v = np.asarray(v_series, dtype=float).reshape(-1, 2)
-    ir = np.asarray(ir_series, dtype=float).reshape(-1, NUM_SENSORS)
-    if len(v) != len(ir):
-        raise ValueError('v_series and ir_series must have the same length')
-    if len(v) == 0:
-        return 0.0
-    s = 1.0 / (2.0 * max_speed)
-    V = np.clip((np.abs(v[:, 0]) + np.abs(v[:, 1])) * s, 0, 1).mean()
-    dv = np.clip(np.abs(v[:, 0] - v[:, 1]) * s, 0, 1).mean()
-    i = np.clip(ir, 0, 1).mean(axis=0).max()
-    return float(V * (1.0 - np.sqrt(dv)) * (1.0 - i))
