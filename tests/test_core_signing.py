@@ -9,8 +9,9 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from dpso_interfaces.msg import EvaluationRecord, IrProximity, LearningStatus, ParticleBest
-from dpso_robot import signing, state, validation
-from dpso_robot.background import BackgroundWriter, CsvLog
+from dpso_common import rejections
+from dpso_common.background import BackgroundWriter, CsvLog
+from dpso_robot import signing, validation
 
 NONCE = '00' * 15 + '01'
 
@@ -144,10 +145,12 @@ def test_record_and_status_content_checks():
                            (dict(performance=1.5), 'performance_out_of_range'),
                            (dict(weights=[np.nan] * 24), 'non_finite_position'),
                            (dict(iteration=9, iterations=3), 'iteration_out_of_window'),
-                           (dict(learning=False), 'not_fixed')]:
+                           (dict(learning=False), 'not_fixed'),
+                           (dict(kind=2), 'fixed_while_learning')]:
         assert validation.check_evaluation_record(**dict(ok, **change)) == reason, change
     assert validation.check_evaluation_record(**dict(ok, learning=False, kind=2,
                                                      particle_id=validation.NO_PARTICLE)) is None
+    assert validation.check_evaluation_record(**dict(ok, kind=3)) is None     # select
     assert validation.check_status(0, 1, [0, 1], (0.0, 0.5, 0.5), 2, 2) is None
     assert validation.check_status(0, 1, list(range(50)), (0.0,), 2, 2) == 'oversized'
     assert validation.check_status(0, 9, [], (0.0,), 2, 2) == 'unknown_phase'
@@ -164,8 +167,8 @@ def test_a_full_disk_is_counted_never_raised(tmp_path, monkeypatch):
 
     def full(*_a, **_k):
         raise OSError(28, 'No space left on device')
-    monkeypatch.setattr(state, 'write_json_atomic', full)
-    rl = state.RejectionLog(str(tmp_path / 'r.json'), period=0.0, writer=w)
+    monkeypatch.setattr(rejections, 'write_json_atomic', full)
+    rl = rejections.RejectionLog(str(tmp_path / 'r.json'), period=0.0, writer=w)
     rl.count('unsigned')
     assert w.flush()
     assert rl.write_errors == 1 and rl.counts == {'unsigned': 1}

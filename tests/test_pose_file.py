@@ -3,7 +3,7 @@ exactly, a restarted simulator starts a new time base, a torn last row is droppe
 import numpy as np
 
 from arena_sim.pose_file import PoseFileWriter, read
-from dpso_robot.background import BackgroundWriter
+from dpso_common.background import BackgroundWriter
 
 
 def write(path, n, rows, writer):

@@ -26,7 +26,8 @@ from rclpy.duration import Duration
 from rclpy.qos import QoSProfile
 
 from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
-from dpso_robot import qos, signing
+from dpso_common import qos
+from dpso_robot import signing
 from dpso_robot.learner import assign_particles
 from injector import team_signers
 
@@ -47,8 +48,9 @@ def forged(kind, r, owners, iteration):
     if kind is ParticleBest:
         return ParticleBest(robot_id=r, particle_id=p, iteration=iteration, position=w,
                             performance=1.0, evaluations=1)
-    if kind is EvaluationRecord:   # kind 2 while learning: a final-selection candidate
-        return EvaluationRecord(robot_id=r, particle_id=p, iteration=iteration, kind=2,
+    if kind is EvaluationRecord:   # a final-selection candidate
+        return EvaluationRecord(robot_id=r, particle_id=p, iteration=iteration,
+                                kind=EvaluationRecord.KIND_SELECT,
                                 performance=1.0, duration=30.0, steps=469, weights=w)
     return LearningStatus(robot_id=r, iteration=iteration, phase=LearningStatus.PHASE_DONE,
                           best_performance=1.0, best_evaluations=1)

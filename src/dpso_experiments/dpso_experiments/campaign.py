@@ -8,7 +8,7 @@ import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
-from dpso_robot.state import write_json_atomic
+from dpso_common.files import write_json_atomic
 
 from .archive import load_manifest, read_archive
 from .engine import RunConfig, run_batch
@@ -53,10 +53,6 @@ EXPERIMENTS = {
 ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 'neighbours',
          'real-robot']
 EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
-
-LABELS = {'sim_team10_lbest': 'lbest', 'sim_model_a': 'Model A', 'sim_model_b_r1.2': 'Model B',
-          'real_lbest': 'lbest', 'real_model_a': 'Model A', 'real_model_b_r1.0': 'Model B'}
-
 
 def is_real(condition):
     """Real-robot-style conditions (Figs. 10, 11): --real-runs runs each."""

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dpso_common.khepera import MAX_WHEEL_SPEED
+
 SHUFFLES = ('random_walk', 'reposition')
 
 
@@ -25,7 +27,7 @@ class AgentConfig:
     shuffle_seconds: float = 3.0  # [s]
     shuffle: str = 'reposition'   # 'random_walk' (real robots) or 'reposition' (simulation)
     final_repeats: int = 5        # final selection: evaluations of each candidate (0 = skip)
-    max_speed: float = 0.25       # [m/s]
+    max_speed: float = MAX_WHEEL_SPEED   # [m/s]
 
     def __post_init__(self):
         if self.shuffle not in SHUFFLES:
@@ -124,7 +126,7 @@ class Agent:
         return nxt, events
 
     def selection_means(self):
-        return {pid: float(np.mean(s)) for pid, s in sorted(self.selection.items())}
+        return selection_means(self.selection)
 
     # --- internals ------------------------------------------------------------
     def _set(self, seg):
@@ -170,6 +172,11 @@ class Agent:
         self.selection = {int(k): [float(x) for x in v] for k, v in d['selection'].items()}
         self.rng.bit_generator.state = d['shuffle_rng']
         self.neighbourhoods = {int(k): v for k, v in d.get('neighbourhoods', {}).items()}
+
+
+def selection_means(scores):
+    """{particle id: mean of its final-selection scores}, in particle order."""
+    return {pid: float(np.mean(s)) for pid, s in sorted(scores.items())}
 
 
 def make_shuffle(cfg, rng, exchange=False, iteration=0):

@@ -25,8 +25,8 @@ def _logistic(v):
     except OverflowError:           # exp(-v) beyond the largest double: expit gives 0.0
         return 0.0
 
-MAX_WHEEL_SPEED = 0.25  # m/s (paper: 25 cm/s)
-NUM_SENSORS = 9
+from dpso_common.khepera import MAX_WHEEL_SPEED
+
 NUM_WEIGHTS = 24
 INITIAL_OUTPUT = 0.5
 
@@ -106,22 +106,3 @@ class ControllerBank:
         """ir (n, 9) in [0, 1] -> wheel speeds (n, 2) [m/s], a new array."""
         ann_step(self.weights, np.asarray(ir, dtype=float), self.prev, out=self.prev)
         return wheel_speeds(self.prev, self.max_speed)
-
-
-class Controller:
-    """Controller of one robot (a ControllerBank of size 1)."""
-
-    def __init__(self, weights, max_speed=MAX_WHEEL_SPEED):
-        self._bank = ControllerBank(np.asarray(weights, dtype=float).reshape(1, -1), max_speed)
-
-    @property
-    def weights(self):
-        return self._bank.weights[0]
-
-    def reset(self):
-        self._bank.reset()
-
-    def step(self, ir):
-        """ir (9,) in [0, 1] -> (v_left, v_right) [m/s]."""
-        v = self._bank.step(np.asarray(ir, dtype=float).reshape(1, NUM_SENSORS))
-        return float(v[0, 0]), float(v[0, 1])
