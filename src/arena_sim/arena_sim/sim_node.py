@@ -30,6 +30,7 @@ current readings every 0.5 s until one answers.  Commands stamped with an earlie
 and ignored (but show that a silent robot is alive again).
 ``realtime``: a wall timer steps every ``control_dt / realtime_factor`` with the latest commands; a
 robot whose last command is older than ``step_timeout`` wall seconds is treated as stopped.
+The protocol itself (who is owed, who is silent, when to step) is ``arena_sim.lockstep``.
 
 The node produces sim time, it does not use it.
 """
@@ -63,6 +64,7 @@ from std_msgs.msg import String
 from dpso_interfaces.msg import IrProximity, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive
 
+from .lockstep import ACCEPTED, FUTURE, Lockstep
 from .pose_file import PoseFileWriter
 from .world import World, WorldConfig
 
@@ -150,10 +152,6 @@ class ArenaSim(Node):
 
         n = self.n
         self.cmd = np.zeros((n, 2))                 # latest wheel command [m/s]
-        self.answered = np.zeros(n, dtype=bool)     # answered the current step (lockstep)
-        self.live = np.ones(n, dtype=bool)          # not marked silent
-        self.last_cmd_wall = np.full(n, time.monotonic())  # realtime: wall time of latest command
-        self.stale_commands = 0
         self.invalid_commands = 0
         self.pending_teleports = set()
         # non_finite_cmd_vel, future_cmd_vel (stale commands are counted apart: they are normal
@@ -163,7 +161,6 @@ class ArenaSim(Node):
         self.pose_file = PoseFileWriter(pose_log, n, self.writer) if pose_log else None
         if self.rejections.load_error:
             self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
-        self.started = False
         self.done = False
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'arena_sim', 'arena_sim', self.rejections.counts, self.rejections.write_errors,
@@ -200,21 +197,20 @@ class ArenaSim(Node):
             self.js_msgs[i].header.frame_id = f'robot_{i}/base_link'
             self.js_msgs[i].name = list(WHEEL_JOINTS)
 
-        self.wall0 = time.monotonic()
-        self.log_wall, self.log_step = self.wall0, 0
+        self.log_wall, self.log_step = time.monotonic(), 0
         self.js_listened = [True] * n   # joint_states subscribed (refresh_listeners)
         self.sense()            # step 0's readings, computed once (re-publishing sends the same)
         self.publish_step(force=True)
         self.create_timer(REPUBLISH_PERIOD, self.refresh_listeners)
-        self.step_wall = time.monotonic()
-        self.last_republish = self.step_wall
+        self.lock = Lockstep(n, self.step_timeout, self.startup_timeout, time.monotonic(),
+                             STARTUP_REPUBLISH, REPUBLISH_PERIOD,
+                             started=self.mode == 'realtime')
 
         if self.mode == 'lockstep':
             self.get_logger().info(f'lockstep, {n} robots, seed {seed}: waiting for every robot '
                                    f'to answer step 0 (at most {self.startup_timeout:g} s)')
             self.create_timer(WATCHDOG_PERIOD, self.on_watchdog)
         else:
-            self.started = True
             self.get_logger().info(f'realtime x{rtf:g}, {n} robots, seed {seed}')
             self.create_timer(dt / rtf, self.on_realtime_tick)
 
@@ -281,14 +277,13 @@ class ArenaSim(Node):
         if self.done:
             return
         cmd = self.cmd.copy()
-        cmd[~self.live] = 0.0
+        cmd[~self.lock.live] = 0.0        # silent robots are treated as stopped
         self.apply_teleports()
         self.world.step(cmd)
         self.sense()
-        self.answered[:] = False
         self.publish_step()
         now = time.monotonic()
-        self.step_wall = now
+        self.lock.stepped(self.stamp_ns, now)
         k = self.world.step_count
         if k - self.log_step >= self.log_every:
             rtf = (k - self.log_step) * self.cfg.control_dt / max(now - self.log_wall, 1e-9)
@@ -301,20 +296,12 @@ class ArenaSim(Node):
             rclpy.try_shutdown(context=self.context)
 
     # ------------------------------------------------------------------ lockstep
-    def waiting_for(self) -> np.ndarray:
-        return self.active & self.live & ~self.answered
-
     def try_advance(self):
         """Step as long as nobody active and live is still owed an answer (lockstep)."""
-        if not self.started or self.done:
-            return
-        if not np.any(self.active & self.live):
-            return                                 # nobody to drive the world: pause
-        if not np.any(self.waiting_for()):
+        if not self.done and self.lock.may_step(self.active):
             self.advance()
 
     def on_cmd(self, i, msg: TwistStamped):
-        ns = time_to_ns(msg.header.stamp)
         v = (msg.twist.linear.x, msg.twist.angular.z)
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
             self.invalid_commands += 1
@@ -325,27 +312,22 @@ class ArenaSim(Node):
         now = time.monotonic()
         if self.mode == 'realtime':
             self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
-            self.last_cmd_wall[i] = now
-            if not self.live[i]:
-                self.live[i] = True
+            if self.lock.realtime_command(i, now):
                 self.get_logger().info(f'robot_{i} commands again')
             return
-        if ns == self.stamp_ns:
-            self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
-            self.answered[i] = True
-        elif ns < self.stamp_ns:
-            self.stale_commands += 1
-        else:
+        verdict, came_back = self.lock.command(i, time_to_ns(msg.header.stamp), now)
+        if verdict == FUTURE:
             self.invalid_commands += 1
             self.rejections.count('future_cmd_vel')
             self.get_logger().warning(f'robot_{i}: cmd_vel stamped in the future ignored',
                                       throttle_duration_sec=5.0)
             return
-        if not self.live[i]:
-            self.live[i] = True
+        if verdict == ACCEPTED:
+            self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
+        if came_back:
             self.get_logger().info(f'robot_{i} answers again; waiting for it again')
-        if not self.started:
-            if np.all(self.answered | ~self.active):
+        if not self.lock.started:
+            if self.lock.everyone_answered(self.active):
                 if self.recorder_ready():
                     self.start('every robot answered')
                 else:
@@ -376,50 +358,34 @@ class ArenaSim(Node):
         return now - self.recorder_since >= REPUBLISH_PERIOD
 
     def start(self, why):
-        self.started = True
+        self.lock.started = True
         self.get_logger().info(f'starting lockstep: {why}')
         self.try_advance()
 
     def on_watchdog(self):
-        now = time.monotonic()
         self.rejections.maybe_write()
         if self.done:
             return
-        if not self.started:
-            if now - self.wall0 >= self.startup_timeout:
-                missing = np.flatnonzero(self.active & ~self.answered)
-                self.live[missing] = False
-                self.get_logger().warning(
-                    f'startup_timeout: starting without robots {missing.tolist()}')
-                self.start('startup_timeout')
-            elif now - self.last_republish >= STARTUP_REPUBLISH:
-                self.republish_readings()
-                self.last_republish = now
+        t = self.lock.tick(time.monotonic(), self.active)
+        if t.start_missing is not None:
+            self.get_logger().warning(f'startup_timeout: starting without robots {t.start_missing}')
+            self.start('startup_timeout')
             return
-        if not np.any(self.active & self.live):
-            if now - self.last_republish >= REPUBLISH_PERIOD:   # paused: remind everyone
-                self.republish_readings()
-                self.last_republish = now
-            return
-        late = self.waiting_for()
-        if np.any(late) and now - self.step_wall >= self.step_timeout:
-            self.live[late] = False
+        if t.republish:
+            self.republish_readings()
+        if t.silenced:
             self.get_logger().warning(
-                f'robots {np.flatnonzero(late).tolist()} silent for {self.step_timeout:g} s at '
-                f'sim time {self.world.time:.3f} s: treated as stopped, no longer waited for',
+                f'robots {t.silenced} silent for {self.step_timeout:g} s at sim time '
+                f'{self.world.time:.3f} s: treated as stopped, no longer waited for',
                 throttle_duration_sec=5.0)
-            self.last_republish = now
             self.try_advance()
 
     # ------------------------------------------------------------------ realtime
     def on_realtime_tick(self):
-        now = time.monotonic()
         self.rejections.maybe_write()
-        silent = (now - self.last_cmd_wall > self.step_timeout) & self.live
-        for i in np.flatnonzero(silent):
+        for i in self.lock.realtime_silenced(time.monotonic()):
             self.get_logger().warning(f'robot_{i}: no cmd_vel for {self.step_timeout:g} s; '
                                       'treated as stopped')
-        self.live[silent] = False
         self.advance()
 
     # ------------------------------------------------------------------ services
@@ -463,7 +429,7 @@ class ArenaSim(Node):
         self.poses = self.world.poses()
         res.success, res.message = True, ''
         if self.mode == 'lockstep':
-            if not self.started and np.all(self.answered | ~self.active):
+            if not self.lock.started and self.lock.everyone_answered(self.active):
                 self.start('every active robot answered')
             else:
                 self.try_advance()

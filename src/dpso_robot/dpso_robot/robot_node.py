@@ -32,6 +32,7 @@ from . import relpos_rounds, signing, validation
 from .agent import Agent, AgentConfig, FixedSchedule
 from .learner import BestRecord, RobotLearner, assign_particles
 from .pso import PsoParams
+from .stamps import OLD, REPEAT, STAND_STILL, StampGuard
 from .state import load_latest_good, save_state
 from .stepper import SwarmStepper
 
@@ -40,9 +41,6 @@ KIND_CODE = {'new': EvaluationRecord.KIND_NEW, 'best': EvaluationRecord.KIND_BES
 PHASE = {'evaluate': LearningStatus.PHASE_EVALUATING, 'shuffle': LearningStatus.PHASE_SHUFFLING,
          'done': LearningStatus.PHASE_DONE}
 NO_PARTICLE = validation.NO_PARTICLE
-# A stamp further back than this many control steps is a new time base (the driver or the
-# simulator restarted, sim time starts again); a smaller step back is an out-of-order reading.
-TIME_BASE_RESET_STEPS = 4
 REJECTIONS_WRITE_PERIOD = 1.0   # wall s: rejection counts are written at most this often
 RELPOS_KEPT = 32                # relative-position measurements buffered by stamp
 
@@ -150,7 +148,7 @@ class RobotNode(Node):
         if float(p['lockstep_wait']) > 0:
             self.create_timer(0.1, self._check_wait,     # lockstep_wait is seconds: 0.1 s will do
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.last_stamp = None
+        self.stamps = StampGuard(float(p['control_dt']), float(p['start_time']))
         self.last_cmd = (0.0, 0.0)
         self.readings = 0
         self.time_base_resets = 0
@@ -322,28 +320,22 @@ class RobotNode(Node):
             if stamp == self._deferred[1]:
                 return                  # repeated while held back: the answer is still to come
             self._release(force=True)   # a newer reading came: go on without what was missing
-        if self.last_stamp is not None:
-            if stamp == self.last_stamp:            # the driver repeated a reading: answer again
-                return self._publish_cmd(msg.header.stamp, self.last_cmd)
-            dt = float(self.p['control_dt'])
-            if stamp < self.last_stamp - TIME_BASE_RESET_STEPS * dt * 1e9:
-                self.get_logger().warn(
-                    f'sensor time went back {(self.last_stamp - stamp) * 1e-9:.3f} s: a new '
-                    'time base (driver or simulator restarted); the evaluation in progress is '
-                    'discarded and restarted')
-                self.time_base_resets += 1
-                self.stepper.restart_segment(0)
-                self.last_stamp = None
-            elif stamp < self.last_stamp:
-                return self._reject('ir_old_stamp')
-        if self.last_stamp is not None:
-            gap = (stamp - self.last_stamp) * 1e-9
-            if gap > 2.5 * float(self.p['control_dt']):
-                self.get_logger().warn(f'sensor data missing for {gap:.2f} s: the evaluation in '
-                                       'progress is discarded and restarted')
-                self.stepper.restart_segment(0)
-        self.last_stamp = stamp
-        if stamp < float(self.p['start_time']) * 1e9:     # not started yet: stand still
+        v = self.stamps.check(stamp)
+        if v.action == REPEAT:                      # the driver repeated a reading: answer again
+            return self._publish_cmd(msg.header.stamp, self.last_cmd)
+        if v.action == OLD:
+            return self._reject('ir_old_stamp')
+        if v.restart == 'time_base':
+            self.get_logger().warn(
+                f'sensor time went back {v.seconds:.3f} s: a new time base (driver or simulator '
+                'restarted); the evaluation in progress is discarded and restarted')
+            self.time_base_resets += 1
+            self.stepper.restart_segment(0)
+        elif v.restart == 'gap':
+            self.get_logger().warn(f'sensor data missing for {v.seconds:.2f} s: the evaluation in '
+                                   'progress is discarded and restarted')
+            self.stepper.restart_segment(0)
+        if v.action == STAND_STILL:                 # not started yet
             return self._publish_cmd(msg.header.stamp, (0.0, 0.0))
         if self._must_wait(stamp):
             self._deferred = (msg, stamp, time.monotonic())
