@@ -26,7 +26,8 @@ def recorded(tmp_path_factory):
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', str(ROBOTS),
            '--particles', str(ROBOTS), '--iterations', str(ITERATIONS), '--eval-seconds', '2',
-           '--skip-final', '--seed', '3', '--record', '--out', str(out)]
+           '--skip-final', '--seed', '3', '--record', '--out', str(out),
+           '--neighborhood', 'model_b']     # robots read relative positions: they are recorded
     p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300,
                        start_new_session=True)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]

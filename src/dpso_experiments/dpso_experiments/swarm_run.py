@@ -167,7 +167,7 @@ class SwarmRun:
         final = 0 if o.skip_final else o.final_select_repeats
         total = sum(protocol.evaluation_plan(o.robots, o.particles, o.iterations, final))
         self.start_sim(o.robots)
-        if o.neighborhood != 'lbest' or o.record:   # lbest never uses relative positions
+        if o.neighborhood != 'lbest':      # lbest never uses relative positions: no emulator
             self.start_relpos(o.robots)
         for r in range(o.robots):
             self.start_robot(r, o.robots, state_dir=self.state_dir)
