@@ -152,3 +152,19 @@ def test_resume_from_checkpoint_continues_identically():
     assert [e.weights.tolist() for e in c.learner.plan()] == \
         [e.weights.tolist() for e in b.learner.plan()]
     assert c.learner.rng.random() == b.learner.rng.random()
+
+
+def test_no_shuffle_stands_still_for_the_window_and_draws_nothing():
+    """shuffle 'none' (beyond the paper, Sec. 7): the window still comes (it carries the
+    exchange) but the robot neither moves nor asks to be moved, and no random number is used,
+    so the next evaluation starts where the last ended."""
+    from dpso_robot.agent import make_shuffle
+    cfg = AgentConfig(shuffle='none')
+    rng = np.random.default_rng(3)
+    state = rng.bit_generator.state
+    seg = make_shuffle(cfg, rng, exchange=True, iteration=4)
+    assert (seg.kind, seg.duration, seg.wheel_speeds, seg.reposition, seg.exchange) == \
+        ('shuffle', 3.0, (0.0, 0.0), False, True)
+    assert rng.bit_generator.state == state
+    walk = make_shuffle(AgentConfig(shuffle='random_walk'), rng)
+    assert walk.wheel_speeds != (0.0, 0.0) and not walk.reposition

@@ -6,7 +6,8 @@ from dpso_common.khepera import BODY_RADIUS
 
 from .campaign import CONDITIONS, CURVE_RANGES, EXPERIMENTS, PAPER_TABLE2, RANGES, REAL_RANGES
 from .claims import METHOD, claims_table, verdict_counts
-from .figures import _argmax, _fmt, _write_csv, bar_figure, curve, curve_figure, finals, mean_sem
+from .figures import (_argmax, _fmt, _write_csv, bar_figure, curve, curve_figure, finals,
+                      mean_sem, mwu)
 
 
 def _per_run_rows(runs_by_cond, conditions, extra=lambda c: []):
@@ -212,10 +213,43 @@ def analyse_real(runs, out):
         f'- Ours: highest mean at {_argmax([m[0] for m in ms11], REAL_RANGES)} m.', '']
 
 
+SHUFFLE_LABELS = {'sim_team10_lbest': 'random reposition (paper)',
+                  'sim_shuffle_random_walk': '3 s random wheel speeds',
+                  'sim_shuffle_none': 'no shuffle'}
+
+
+def analyse_shuffle(runs, out):
+    """Beyond the paper (Sec. 7): does the shuffle between evaluations matter? Learned with
+    random repositioning (the paper's simulation), 3 s of random wheel speeds (its real robots)
+    or none; tested alike (repositioning between tests), compared as in Fig. 4."""
+    conds = EXPERIMENTS['shuffle']
+    labels = [SHUFFLE_LABELS[c] for c in conds]
+    ms, rows = _bars_section(runs, out, conds, labels, 'fig_shuffle.png',
+                             'Beyond the paper: the shuffle between evaluations (lbest, 10 robots)',
+                             'Shuffle during learning', 'shuffle.csv')
+    ref = conds[0]
+    tests = ['', '| comparison | test | a - b | U p | runs |', '|---|---|---|---|---|']
+    for c in conds[1:]:
+        for key, what in (('team_mean', 'ten robots'), ('alone_mean', 'single robot')):
+            a, b = finals(runs[ref], key), finals(runs[c], key)
+            d = float(np.mean(a) - np.mean(b)) if len(a) and len(b) else float('nan')
+            tests.append(f'| {SHUFFLE_LABELS[ref]} - {SHUFFLE_LABELS[c]} | {what} | {d:+.3f} | '
+                         f'{_fmt(mwu(a, b))} | {len(a)} + {len(b)} |')
+    return ['## Beyond the paper: what the shuffle is for (Sec. 7)', '',
+            'The paper repositions robots at random between evaluations in simulation and drives '
+            'them 3 s at random wheel speeds on the real robots, and asks (Sec. 7) how much '
+            'either matters. Here the same simulated world and noise as the ten-robot lbest runs '
+            'of Fig. 4, learning with each shuffle or none (the robots stand still for the 3 s '
+            'window, which still carries the exchange of bests, so the next evaluation starts '
+            'where the last one ended); the final tests of all three reposition between '
+            'evaluations, so they measure the learned controllers alike.', '',
+            '![shuffle](fig_shuffle.png)', ''] + rows + tests + ['']
+
+
 ANALYSES = {'team-size': analyse_team_size, 'neighborhoods': analyse_neighborhoods,
             'comm-range': analyse_comm_range, 'swarm-mean': analyse_swarm_mean,
             'diversity': analyse_diversity, 'neighbours': analyse_neighbours,
-            'real-robot': analyse_real}
+            'real-robot': analyse_real, 'shuffle': analyse_shuffle}
 
 
 def headline(results):

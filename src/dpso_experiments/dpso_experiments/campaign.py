@@ -33,6 +33,12 @@ def _conditions():
     real = dict(shuffle='random_walk', occlusion=True, relpos_range_noise=0.1,
                 relpos_bearing_noise_deg=3.0, ir_model='khepera3', bumper_radius=0.065,
                 sync_spread=2.0)
+    # beyond the paper (Sec. 7): what the shuffle between evaluations is for. The same simulated
+    # world and noise as sim_team10_lbest (random repositioning), learning with 3 s of random
+    # wheel speeds, or with no shuffle at all (the robots stand still for the window); the
+    # final tests of all three reposition between evaluations, so they measure alike
+    c['sim_shuffle_random_walk'] = dict(shuffle='random_walk', test_shuffle='reposition')
+    c['sim_shuffle_none'] = dict(shuffle='none', test_shuffle='reposition')
     c['real_lbest'] = dict(neighbourhood='lbest', **real)
     c['real_model_a'] = dict(neighbourhood='model_a', **real)
     for r in REAL_RANGES:
@@ -49,9 +55,10 @@ EXPERIMENTS = {
     'diversity': [f'sim_model_b_r{r}' for r in CURVE_RANGES],
     'neighbours': [f'sim_model_b_r{r}' for r in RANGES],
     'real-robot': ['real_lbest', 'real_model_a'] + [f'real_model_b_r{r}' for r in REAL_RANGES],
+    'shuffle': ['sim_team10_lbest', 'sim_shuffle_random_walk', 'sim_shuffle_none'],
 }
 ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 'neighbours',
-         'real-robot']
+         'real-robot', 'shuffle']
 EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
 
 def is_real(condition):

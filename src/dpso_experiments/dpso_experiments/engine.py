@@ -62,6 +62,8 @@ class RunConfig:
     eval_seconds: float = 30.0
     shuffle_seconds: float = 3.0
     shuffle: str = 'reposition'         # 'reposition' (simulation) | 'random_walk' (real robots)
+                                        # | 'none' (stand still for the window)
+    test_shuffle: str = ''              # shuffle of the final tests ('' = shuffle's)
     neighbourhood: str = 'lbest'        # 'lbest' | 'model_a' | 'model_b'
     radius: float = 1.2                 # Model B communication radius [m]
     occlusion: bool = False             # relative positioning blocked by robots (real robots)
@@ -345,7 +347,7 @@ def run_batch(cfgs, progress=None):
             weights.append(owner.learner.particles[pid].best_position.copy())
             best.append(pid)
         common = dict(repeats=c0.final_test_repeats, eval_seconds=c0.eval_seconds,
-                      shuffle_seconds=c0.shuffle_seconds, shuffle=c0.shuffle)
+                      shuffle_seconds=c0.shuffle_seconds, shuffle=c0.test_shuffle or c0.shuffle)
         fc = [c for c in cfgs if c.final]
         alone = evaluate_fixed_batch(weights, [seeds.final_test_seed(c.seed, 'alone') for c in fc], 1,
                                      world_config=c0.world_config(1), **common)

@@ -108,8 +108,9 @@ def write_report(name, runs, opts, out, manifest):
     body = headline(results) if name == 'all' else []
     for k in names:
         body += ANALYSES[k](runs, out)
-        body += ['Claims (tested as in "How the claims are tested"):', '']
-        body += claims_table(results, k)
+        if any(c['section'] == k for c in results):     # beyond-the-paper sections have none
+            body += ['Claims (tested as in "How the claims are tested"):', '']
+            body += claims_table(results, k)
     if name != 'all':
         body += METHOD
     body += behaviour_section(runs, out)      # a picture of each condition's learned controller

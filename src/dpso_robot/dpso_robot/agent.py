@@ -17,7 +17,7 @@ import numpy as np
 
 from dpso_common.khepera import MAX_WHEEL_SPEED
 
-SHUFFLES = ('random_walk', 'reposition')
+SHUFFLES = ('random_walk', 'reposition', 'none')
 
 
 @dataclass
@@ -25,7 +25,8 @@ class AgentConfig:
     iterations: int = 50          # PSO iterations after the initial evaluation
     eval_seconds: float = 30.0    # [s]
     shuffle_seconds: float = 3.0  # [s]
-    shuffle: str = 'reposition'   # 'random_walk' (real robots) or 'reposition' (simulation)
+    shuffle: str = 'reposition'   # 'random_walk' (real robots), 'reposition' (simulation) or
+                                  # 'none' (stand still: the next evaluation starts where this ended)
     final_repeats: int = 5        # final selection: evaluations of each candidate (0 = skip)
     max_speed: float = MAX_WHEEL_SPEED   # [m/s]
 
@@ -180,10 +181,13 @@ def selection_means(scores):
 
 
 def make_shuffle(cfg, rng, exchange=False, iteration=0):
-    """A shuffle segment: random reposition, or one random speed per wheel for its duration."""
+    """A shuffle segment: random reposition, one random speed per wheel for its duration, or
+    ('none') standing still for it (the window still carries the exchange; no draw)."""
     if cfg.shuffle == 'reposition':
         return Segment('shuffle', cfg.shuffle_seconds, reposition=True, exchange=exchange,
                        iteration=iteration)
+    if cfg.shuffle == 'none':
+        return Segment('shuffle', cfg.shuffle_seconds, exchange=exchange, iteration=iteration)
     v = rng.uniform(-cfg.max_speed, cfg.max_speed, size=2)
     return Segment('shuffle', cfg.shuffle_seconds, wheel_speeds=(float(v[0]), float(v[1])),
                    exchange=exchange, iteration=iteration)
