@@ -315,3 +315,17 @@ def test_interrupted_campaign_counts_both_invocations(tmp_path, monkeypatch):
         in rep
     assert ('Runs per condition: sim_model_b_r0.3: 2, sim_model_b_r1.2: 2, '
             'sim_model_b_r3.3: 2') in rep
+
+
+def test_runs_made_before_a_config_field_existed_stay_valid():
+    """A field added to RunConfig later (test_shuffle) at its default means what the code did
+    before it: the committed 100-run campaign is not redone. At another value it is another run."""
+    from dataclasses import asdict
+    from dpso_experiments.campaign import _same
+    from dpso_experiments.engine import RunConfig
+    cfg = RunConfig(seed=4)
+    old = {'config': {k: v for k, v in asdict(cfg).items() if k != 'test_shuffle'}}
+    assert _same(old, cfg)
+    assert not _same(old, RunConfig(seed=4, test_shuffle='reposition'))
+    assert not _same(old, RunConfig(seed=5))
+    assert not _same({'config': dict(old['config'], unknown=1)}, cfg)

@@ -137,7 +137,15 @@ def _raise_interrupt(*_):
 
 
 def _same(run, cfg):
-    return isinstance(run, dict) and run.get('config') == json.loads(json.dumps(asdict(cfg)))
+    """run was made with cfg. A field added to RunConfig after the run was made counts as equal
+    when cfg has it at its default (the default is what the code did before the field)."""
+    if not isinstance(run, dict) or not isinstance(run.get('config'), dict):
+        return False
+    want = json.loads(json.dumps(asdict(cfg)))
+    have = run['config']
+    defaults = json.loads(json.dumps(asdict(type(cfg)())))
+    return all(have[k] == v if k in have else v == defaults[k] for k, v in want.items()) and \
+        set(have) <= set(want)
 
 
 def ensure_runs(conditions, opts, out, jobs, log=print, run=True, done=None, cluster=None):
