@@ -50,9 +50,11 @@ from dpso_common.khepera import CONTROL_DT
 from dpso_common.params import float_descriptor as _fdesc, int_descriptor as _idesc
 from dpso_common.rejections import RejectionLog
 from dpso_common.spin import run_node
+from dpso_common.tap import TapWriter
 from rclpy.node import Node
 from rclpy.qos import (QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy,
                        qos_profile_sensor_data)
+from rclpy.serialization import serialize_message
 from rcl_interfaces.msg import ParameterDescriptor
 
 from builtin_interfaces.msg import Time
@@ -137,6 +139,10 @@ class ArenaSim(Node):
                         '(dpso_experiments recorder) has matched every stream of the run')).value
         rej_file = p('rejections_file', '', ParameterDescriptor(
             description='JSON file of rejected cmd_vel counts per reason ("" = none)')).value
+        tap = p('tap', '', ParameterDescriptor(
+            description='file recording what this node publishes and receives, as CDR '
+                        '(dpso_common.tap; scripts/run --record merges it into the bag; "" = '
+                        'none)', read_only=True)).value
         pose_log = p('pose_log', '', ParameterDescriptor(
             description='file of every step\'s true poses (arena_sim.pose_file; "" = none)',
             read_only=True)).value
@@ -159,6 +165,19 @@ class ArenaSim(Node):
         self.writer = BackgroundWriter()                    # files: off the stepping path
         self.rejections = RejectionLog(rej_file or None, writer=self.writer, node='arena_sim')
         self.pose_file = PoseFileWriter(pose_log, n, self.writer) if pose_log else None
+        self.tap = TapWriter(tap, self.writer) if tap else None
+        if self.tap is not None:
+            be, rel = ('best_effort', 'volatile', 5), ('reliable', 'volatile', 10)
+            t = self.tap.topic
+            self.tap_clock = t('/clock', 'rosgraph_msgs/msg/Clock', rel)
+            self.tap_poses = t('/arena_sim/true_poses', 'dpso_interfaces/msg/TruePoses',
+                               ('reliable', 'volatile', POSES_QOS.depth))
+            self.tap_ir = [t(f'/robot_{i}/ir_proximity', 'dpso_interfaces/msg/IrProximity', be)
+                           for i in range(n)]
+            self.tap_js = [t(f'/robot_{i}/joint_states', 'sensor_msgs/msg/JointState', be)
+                           for i in range(n)]
+            self.tap_cmd = [t(f'/robot_{i}/cmd_vel', 'geometry_msgs/msg/TwistStamped', rel)
+                            for i in range(n)]
         if self.rejections.load_error:
             self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
         self.done = False
@@ -180,9 +199,11 @@ class ArenaSim(Node):
             self.create_subscription(String, '/dpso_recorder/matched', self.on_recorder_matched,
                                      QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
                                                 durability=QoSDurabilityPolicy.TRANSIENT_LOCAL))
-            self.recorder_needs = {'/clock', '/arena_sim/true_poses'} | {
-                f'/robot_{i}/{t}' for i in range(n)
-                for t in ('ir_proximity', 'joint_states', 'cmd_vel')}
+            # with a tap the recorder takes only the robots' own topics (statuses: volatile)
+            self.recorder_needs = {f'/robot_{i}/learning_status' for i in range(n)} if \
+                self.tap is not None else {'/clock', '/arena_sim/true_poses'} | {
+                    f'/robot_{i}/{t}' for i in range(n)
+                    for t in ('ir_proximity', 'joint_states', 'cmd_vel')}
         self.clock_pub = self.create_publisher(Clock, '/clock', RELIABLE_10)
         self.poses_pub = self.create_publisher(TruePoses, '/arena_sim/true_poses', POSES_QOS)
         self.create_service(RandomizePose, '/arena_sim/randomize_pose', self.on_randomize)
@@ -230,14 +251,20 @@ class ArenaSim(Node):
         """Last writes on shutdown."""
         if self.pose_file is not None:
             self.pose_file.flush()
+        if self.tap is not None:
+            self.tap.flush()
         self.rejections.close()
         self.writer.close()
 
     def publish_step(self, force=False):
         k = self.world.step_count
         stamp = self.stamp
+        tap = self.tap
         if force or k % self.clock_every == 0:
-            self.clock_pub.publish(Clock(clock=stamp))
+            c = Clock(clock=stamp)
+            self.clock_pub.publish(c)
+            if tap is not None:
+                tap.write(self.tap_clock, time.time_ns(), serialize_message(c))
         if force or k % self.poses_every == 0:
             m = TruePoses()
             m.header.stamp = stamp
@@ -250,28 +277,41 @@ class ArenaSim(Node):
             m.theta = array.array('d', self.poses[:, 2].tobytes())
             m.active = [bool(a) for a in self.active]
             self.poses_pub.publish(m)
+            if tap is not None:
+                tap.write(self.tap_poses, time.time_ns(), serialize_message(m))
         joint = wheel_to_joint_velocity(self.wheels, self.cfg.wheel_radius)
         prox = self.readings.astype(np.float32)
         for i in range(self.n):
-            if force or self.js_listened[i]:
+            if force or self.js_listened[i] or tap is not None:
                 js = self.js_msgs[i]
                 js.header.stamp = stamp
                 js.velocity = array.array('d', joint[i].tobytes())
-                self.js_pubs[i].publish(js)
+                if force or self.js_listened[i]:
+                    self.js_pubs[i].publish(js)
+                if tap is not None:          # the encoders' record, listened to or not
+                    tap.write(self.tap_js[i], time.time_ns(), serialize_message(js))
             ir = self.ir_msgs[i]
             ir.header.stamp = stamp
             ir.proximity = array.array('f', prox[i].tobytes())
             self.ir_pubs[i].publish(ir)
+            if tap is not None:
+                tap.write(self.tap_ir[i], time.time_ns(), serialize_message(ir))
 
     def refresh_listeners(self):
         self.js_listened = [p.get_subscription_count() > 0 for p in self.js_pubs]
 
     def republish_readings(self, which=None):
         stamp = self.stamp
+        tap = self.tap
         for i in (range(self.n) if which is None else which):
             self.ir_msgs[i].header.stamp = stamp
             self.ir_pubs[i].publish(self.ir_msgs[i])
-        self.clock_pub.publish(Clock(clock=stamp))
+            if tap is not None:
+                tap.write(self.tap_ir[i], time.time_ns(), serialize_message(self.ir_msgs[i]))
+        c = Clock(clock=stamp)
+        self.clock_pub.publish(c)
+        if tap is not None:
+            tap.write(self.tap_clock, time.time_ns(), serialize_message(c))
 
     def advance(self):
         if self.done:
@@ -302,6 +342,8 @@ class ArenaSim(Node):
             self.advance()
 
     def on_cmd(self, i, msg: TwistStamped):
+        if self.tap is not None:             # every command received, as a recorder hears it
+            self.tap.write(self.tap_cmd[i], time.time_ns(), serialize_message(msg))
         v = (msg.twist.linear.x, msg.twist.angular.z)
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
             self.invalid_commands += 1
@@ -346,9 +388,9 @@ class ArenaSim(Node):
         match can lag the recorder's)."""
         if not self.wait_for_recorder:
             return True
-        if not (self.recorder_needs <= self.recorder_matched and all(
+        if not (self.recorder_needs <= self.recorder_matched and (self.tap is not None or (all(
                 p.get_subscription_count() >= 2 for p in self.ir_pubs) and all(
-                p.get_subscription_count() >= 1 for p in self.js_pubs)):
+                p.get_subscription_count() >= 1 for p in self.js_pubs)))):
             self.recorder_since = None
             return False
         now = time.monotonic()

@@ -10,11 +10,19 @@ clock, as rosbag2 does), publish time = the sender's source timestamp. A topic e
 with its first message, with the QoS its publishers offer (read from the graph then). Topics
 nobody publishes (no simulator on real robots) are simply absent. Ctrl-C closes the bag.
 
+With `tap_dir` (scripts/run --record) the simulator records its own streams (readings, wheel
+encoders, poses, clock and every command it receives) into tap files there (dpso_common.tap):
+the recorder then subscribes only to the robots' own topics (relative positions, statuses, particle
+bests, evaluation records) and, when it closes, adds the taps' messages to the bag, so the bag
+holds the same topics while the lockstep's messages cross no extra process boundary. Readers
+order an MCAP file's messages by log time through its index.
+
 No executor: every BATCH s the loop takes whatever each subscription's queue holds (queues of
 DEPTH messages: at 10 robots and 20 x real time a topic brings ~15 messages per batch), about
 15 microseconds per message all told, where an executor's wake-up per message costs several times
 the message itself at the thousands of messages per second of a fast lockstep run.
 """
+import os
 import resource
 import signal
 import time
@@ -25,7 +33,7 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
 from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, ParticleBest,
                                  RelativePositions, TruePoses)
-from dpso_common import qos
+from dpso_common import qos, tap
 from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -46,19 +54,43 @@ MATCHED_QOS = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
 MATCHED_PERIOD = 0.1                       # [s] of wall time between match checks
 
 
-def topics(robots):
-    """[(topic, message class, subscription QoS)] recorded for a team of `robots`."""
-    out = [('/clock', Clock, RELIABLE), ('/arena_sim/true_poses', TruePoses, RELIABLE),
-           ('/swarm/particle_best', ParticleBest, LATCHED),
+def topics(robots, tapped=False):
+    """[(topic, message class, subscription QoS)] recorded for a team of `robots` (tapped: the
+    simulator's taps bring its own streams)."""
+    out = [('/swarm/particle_best', ParticleBest, LATCHED),
            ('/swarm/evaluations', EvaluationRecord, LATCHED)]
+    if not tapped:
+        out += [('/clock', Clock, RELIABLE), ('/arena_sim/true_poses', TruePoses, RELIABLE)]
     for r in range(robots):
         ns = f'/robot_{r}'
-        out += [(f'{ns}/ir_proximity', IrProximity, BEST_EFFORT),
-                (f'{ns}/joint_states', JointState, BEST_EFFORT),
-                (f'{ns}/relative_positions', RelativePositions, BEST_EFFORT),
-                (f'{ns}/cmd_vel', TwistStamped, RELIABLE),
+        if not tapped:
+            out += [(f'{ns}/ir_proximity', IrProximity, BEST_EFFORT),
+                    (f'{ns}/joint_states', JointState, BEST_EFFORT),
+                    (f'{ns}/cmd_vel', TwistStamped, RELIABLE)]
+        out += [(f'{ns}/relative_positions', RelativePositions, BEST_EFFORT),
                 (f'{ns}/learning_status', LearningStatus, RELIABLE)]
     return out
+
+
+def merge_taps(writer, tap_dir):
+    """Add every message of the tap files in tap_dir (each phase's simulator) to the bag."""
+    if not tap_dir or not os.path.isdir(tap_dir):
+        return 0
+    n = 0
+    for name in sorted(os.listdir(tap_dir)):
+        names = {}
+        for rec in tap.read(os.path.join(tap_dir, name)):
+            if rec[0] == 'topic':
+                _, tid, meta = rec
+                names[tid] = meta['topic']
+                if meta['topic'] not in writer.topics:
+                    rel, dur, depth = meta['qos']
+                    writer.add_topic(meta['topic'], meta['type'], [qos_dict(rel, dur, depth)])
+            else:
+                _, tid, log_ns, data = rec
+                writer.write(names[tid], data, log_ns)
+                n += 1
+    return n
 
 
 def type_name(cls):
@@ -92,9 +124,10 @@ class Recorder(Node):
         path = self.declare_parameter('bag', '').value or time.strftime(
             'rosbag2_%Y_%m_%d-%H_%M_%S')
         compression = self.declare_parameter('compression', 'zstd').value
+        self.tap_dir = self.declare_parameter('tap_dir', '').value
         self.writer = BagWriter(path, compression=compression)
         self.subs = []
-        for topic, cls, q in topics(robots):
+        for topic, cls, q in topics(robots, tapped=bool(self.tap_dir)):
             sub = self.create_subscription(cls, topic, lambda _m: None, q, raw=True)
             self.subs.append((sub, topic, type_name(cls), q))
         self.matched_pub = self.create_publisher(String, MATCHED_TOPIC, MATCHED_QOS)
@@ -139,10 +172,12 @@ class Recorder(Node):
                 got = take(cls, True)
 
     def close(self):
+        tapped = merge_taps(self.writer, self.tap_dir)
         self.writer.close()
         cpu = resource.getrusage(resource.RUSAGE_SELF)
         self.get_logger().info(
-            f'bag closed: {self.writer.count} messages on {len(self.writer.topics)} topics, '
+            f'bag closed: {self.writer.count} messages ({tapped} from taps) on '
+            f'{len(self.writer.topics)} topics, '
             f'{cpu.ru_utime + cpu.ru_stime:.2f} s of CPU time')
 
 

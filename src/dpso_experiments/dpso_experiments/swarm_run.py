@@ -38,6 +38,8 @@ def ros_args(params):
             v = 'true' if v else 'false'
         elif isinstance(v, (list, tuple)):
             v = '[' + ','.join(repr(float(x)) for x in v) + ']'
+        elif v == '':
+            v = "''"                # YAML's empty string (rcl cannot parse 'k:=')
         out += ['-p', f'{k}:={v}']
     return out
 
@@ -61,6 +63,7 @@ class SwarmRun:
         os.makedirs(os.path.join(self.out, 'state'), exist_ok=True)
         self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'))
         self.state_dir = os.path.join(self.out, 'state')
+        self.tap_dir = os.path.join(self.state_dir, 'taps')    # --record: the simulator's taps
         self.interrupted = False
         self.wall0 = time.monotonic()
         self.restarts = {}        # child name -> times restarted (summary.json "restarts")
@@ -88,6 +91,7 @@ class SwarmRun:
             ir_model=o.ir_model, bumper_radius=o.bumper_radius,
             step_timeout=o.step_timeout, clock_every=o.clock_every, wait_for_recorder=o.record,
             pose_log=self.poses.path(self.monitor.phase),      # ground truth of this phase
+            tap=self._tap_path() if o.record else '',
             rejections_file=os.path.join(self.state_dir, 'rejections_arena_sim.json'))))
 
     def start_relpos(self, robots):
@@ -277,16 +281,22 @@ class SwarmRun:
         return code
 
     # --- recording and pictures ------------------------------------------------------
+    def _tap_path(self):
+        """The simulator's record of its own streams in this phase (merged into the bag)."""
+        return os.path.join(self.tap_dir, f'{self.monitor.phase}.tap')
+
     def start_recorder(self):
         """The bag recorder (recorder.py) in OUT/bag, running through every phase. The
         simulator, told to wait for it (wait_for_recorder), steps only once the recorder has
         matched every stream, so the run goes on starting meanwhile."""
         bag = os.path.join(self.out, 'bag')
         shutil.rmtree(bag, ignore_errors=True)     # a previous run's outputs are replaced
+        shutil.rmtree(self.tap_dir, ignore_errors=True)
         self.rec_procs = ProcessGroup(self.procs.env, os.path.join(self.out, 'logs'))
         self.procs.settle = RECORD_SETTLE
         self.rec_procs.start('recorder', [executable('dpso_experiments', 'recorder')]
-                             + ros_args(dict(robots=self.o.robots, bag=bag)))
+                             + ros_args(dict(robots=self.o.robots, bag=bag,
+                                             tap_dir=self.tap_dir)))
 
     def stop_recorder(self):
         if getattr(self, 'rec_procs', None) is not None:
@@ -294,6 +304,8 @@ class SwarmRun:
                 tqdm.write(f'the recorder exited early (code {rc}): the bag is incomplete '
                            f'(log: logs/recorder.log)')
             self.rec_procs.stop(grace=60.0)        # it drains its queues and closes the bag
+            if os.path.exists(os.path.join(self.out, 'bag', 'metadata.yaml')):
+                shutil.rmtree(self.tap_dir, ignore_errors=True)    # merged into the bag
             self.rec_procs = None
 
     def write_pictures(self, final):
