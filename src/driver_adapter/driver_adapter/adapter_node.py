@@ -1,0 +1,185 @@
+"""The driver adapter: a driver speaking the common ROS conventions drives the unchanged robot node.
+
+Runs in the robot's namespace (robot_<i>), beside the robot node (docs/DRIVER.md):
+  driver/ds0..ds8 (sensor_msgs/Range [m])   -> ir_proximity (dpso_interfaces/IrProximity [0, 1])
+  cmd_vel (geometry_msgs/TwistStamped)      -> driver/cmd_vel (geometry_msgs/Twist), and a zero
+                                               Twist when commands stop for cmd_timeout s
+  driver/joint_states (any joint names)     -> joint_states (left_wheel_joint, right_wheel_joint)
+Thin glue: the conversions are convert.py, collector.py and watchdog.py. Bad input is counted
+per reason (RejectionLog, /diagnostics) and dropped.
+"""
+from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+from rcl_interfaces.msg import ParameterDescriptor
+from sensor_msgs.msg import JointState, Range
+
+from dpso_interfaces.msg import IrProximity
+
+from dpso_common import diagnostics, khepera, qos
+from dpso_common.params import float_descriptor, int_descriptor
+from dpso_common.rejections import RejectionLog
+from dpso_common.spin import run_node
+
+from .collector import StepCollector
+from .convert import WHEEL_JOINTS, check_twist, pick_wheels, range_to_proximity
+from .watchdog import CommandWatchdog
+
+RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+DEFAULT_IR_TOPICS = [f'driver/ds{i}' for i in range(khepera.NUM_SENSORS)]
+
+
+def _read_only(d):
+    d.read_only = True      # read once at start: a live change would be ignored
+    return d
+
+
+class DriverAdapter(Node):
+    def __init__(self):
+        super().__init__('driver_adapter')
+
+        def p(name, default, desc):
+            return self.declare_parameter(name, default, _read_only(desc)).value
+        text = ParameterDescriptor
+        ir_topics = list(p('ir_topics', DEFAULT_IR_TOPICS, text(
+            description='the driver\'s sensor_msgs/Range topics, one per IR sensor, in ds0..ds8 '
+                        'order (relative names resolve in this node\'s namespace)')))
+        cmd_topic = p('cmd_vel_topic', 'driver/cmd_vel', text(
+            description='where the driver reads geometry_msgs/Twist'))
+        js_topic = p('joint_states_topic', 'driver/joint_states', text(
+            description='where the driver publishes sensor_msgs/JointState'))
+        left = p('left_wheel_joint', WHEEL_JOINTS[0], text(
+            description='the left wheel\'s joint name in the driver\'s JointState'))
+        right = p('right_wheel_joint', WHEEL_JOINTS[1], text(
+            description='the right wheel\'s joint name in the driver\'s JointState'))
+        cmd_timeout = p('cmd_timeout', 0.5, float_descriptor(
+            'no cmd_vel for this long [s]: a zero Twist (motors stop), repeated as long', 0.01,
+            60.0))
+        step_timeout = p('step_timeout', 0.05, float_descriptor(
+            'a step waits this long [s] for its missing sensors before it goes out', 0.001, 10.0))
+        tolerance = p('stamp_tolerance', 0.0, float_descriptor(
+            'readings whose stamps differ by at most this much [s] belong to one step', 0.0, 1.0))
+        max_hold = p('max_hold', 2, int_descriptor(
+            'steps in a row a missing sensor may take its last reading; past that the step is '
+            'dropped (0 = drop every incomplete step)', 0, 1000))
+        control_dt = p('control_dt', khepera.CONTROL_DT, float_descriptor(
+            'the driver\'s IR period [s] (a stamp 4 periods back is a new time base)', 0.001,
+            10.0))
+        frame = p('frame_id', '', text(
+            description='IrProximity frame ("" = <namespace>/base_link)'))
+        rej_file = p('rejections_file', '', text(
+            description='JSON file of rejected input counts per reason ("" = none)'))
+        if len(ir_topics) != khepera.NUM_SENSORS or len(set(ir_topics)) != len(ir_topics):
+            self.get_logger().fatal(f'ir_topics must name {khepera.NUM_SENSORS} different '
+                                    f'topics (ds0..ds8), got {ir_topics}')
+            raise SystemExit(2)
+        self.left, self.right = left, right
+        ns = self.get_namespace().strip('/')
+        self.frame = frame or f'{ns or "robot"}/base_link'
+        self.rejections = RejectionLog(rej_file or None, node=f'driver_adapter {ns}')
+        if self.rejections.load_error:
+            self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
+        self.collector = StepCollector(khepera.NUM_SENSORS, step_timeout, tolerance, max_hold,
+                                       control_dt)
+        self.watchdog = CommandWatchdog(cmd_timeout)
+        self.counts = dict(steps_complete=0, steps_held=0, steps_dropped=0, commands=0)
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+
+        self.ir_pub = self.create_publisher(IrProximity, 'ir_proximity', qos_profile_sensor_data)
+        self.twist_pub = self.create_publisher(Twist, cmd_topic, RELIABLE_10)
+        self.js_pub = self.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+        for i, topic in enumerate(ir_topics):
+            self.create_subscription(Range, topic, lambda m, i=i: self.on_range(i, m),
+                                     qos.SENSOR_SUB)
+        self.create_subscription(TwistStamped, 'cmd_vel', self.on_cmd, RELIABLE_10)
+        self.create_subscription(JointState, js_topic, self.on_joints, qos.SENSOR_SUB)
+        self.create_timer(step_timeout / 2, self.on_step_timer, clock=self.wall)
+        self.create_timer(min(cmd_timeout / 5, 0.1), self.on_watchdog, clock=self.wall)
+        self.create_timer(1.0, self.rejections.maybe_write, clock=self.wall)
+        diagnostics.publish_periodically(self, lambda: [diagnostics.status(
+            f'driver_adapter: {ns}', ns, self.rejections.counts, self.rejections.write_errors,
+            dict(self.counts, stops=self.watchdog.stops))])
+        self.get_logger().info(f'IR from {ir_topics[0]}..{ir_topics[-1]}, Twist to {cmd_topic}, '
+                               f'wheels {left!r} / {right!r} of {js_topic}')
+
+    def _now(self):
+        return self.wall.now().nanoseconds * 1e-9
+
+    def _reject(self, reason):
+        self.rejections.count(reason)
+        self.get_logger().warn(f'rejected input ({reason}); counts so far: '
+                               f'{self.rejections.counts}', throttle_duration_sec=5.0)
+
+    # --- IR -----------------------------------------------------------------------
+    def on_range(self, index, msg):
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if stamp == 0:
+            return self._reject('range_no_stamp')
+        value, bad = range_to_proximity(msg.range, msg.min_range, msg.max_range)
+        if bad:
+            return self._reject(bad)
+        steps, bad = self.collector.add(index, stamp, value, msg.max_range, self._now())
+        if bad:
+            self._reject(bad)
+        self._publish(steps)
+
+    def on_step_timer(self):
+        self._publish(self.collector.expire(self._now()))
+
+    def _publish(self, steps):
+        for s in steps:
+            if s.proximity is None:
+                self.counts['steps_dropped'] += 1
+                self.get_logger().warn(f'IR step dropped: sensors {list(s.held)} missing for '
+                                       'too long', throttle_duration_sec=5.0)
+                continue
+            self.counts['steps_held' if s.held else 'steps_complete'] += 1
+            m = IrProximity()
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(s.stamp, 1_000_000_000)
+            m.header.frame_id = self.frame
+            m.range_max = float(s.range_max)
+            m.proximity = [float(v) for v in s.proximity]
+            self.ir_pub.publish(m)
+
+    # --- commands -------------------------------------------------------------------
+    def on_cmd(self, msg):
+        t = msg.twist
+        bad = check_twist((t.linear.x, t.linear.y, t.linear.z),
+                          (t.angular.x, t.angular.y, t.angular.z))
+        if bad:
+            return self._reject(bad)
+        self.watchdog.command(self._now())
+        self.counts['commands'] += 1
+        self.twist_pub.publish(t)
+
+    def on_watchdog(self):
+        if self.watchdog.stop_due(self._now()):
+            self.twist_pub.publish(Twist())
+
+    def stop_motors(self):
+        """On shutdown: one last zero Twist, if the middleware still takes it."""
+        try:
+            self.twist_pub.publish(Twist())
+        except Exception:  # noqa: BLE001 - the context may be gone already (Ctrl-C)
+            pass
+        self.rejections.close()
+
+    # --- wheels ---------------------------------------------------------------------
+    def on_joints(self, msg):
+        got, bad = pick_wheels(msg.name, msg.position, msg.velocity, msg.effort,
+                               self.left, self.right)
+        if bad:
+            return self._reject(bad)
+        out = JointState(name=list(WHEEL_JOINTS), position=got[0], velocity=got[1],
+                         effort=got[2])
+        out.header = msg.header
+        self.js_pub.publish(out)
+
+
+def main(args=None):
+    run_node(DriverAdapter, args, on_exit=lambda n: n.stop_motors())
+
+
+if __name__ == '__main__':
+    main()
