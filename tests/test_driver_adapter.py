@@ -236,9 +236,9 @@ def test_a_standard_driver_drives_the_unchanged_robot_node_to_the_native_score(
         k = round((stamp * 1e-9 - T0) / DT)
         assert names == ['left_wheel_joint', 'right_wheel_joint']
         assert vel == pytest.approx([-0.1 * k, 1.0 + 0.1 * k])
-    # the NaN and the out-of-limits reading were counted, not passed on
+    # the NaN, the out-of-limits reading and the malformed JointState were counted, not passed on
     processes.kill(adapter, signal.SIGINT)
     adapter.wait(timeout=10)
-    assert json.loads(rej.read_text())['rejected'] == {'range_nan': 1,
-                                                       'range_out_of_limits': 1}
+    assert json.loads(rej.read_text())['rejected'] == {
+        'range_nan': 1, 'range_out_of_limits': 1, 'joint_state_lengths': 1}
     assert robot.poll() is None                         # the robot node ran on, unharmed

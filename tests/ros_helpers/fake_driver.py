@@ -7,7 +7,8 @@ PLAN (JSON): {"t0": s, "dt": s, "min_range": m, "max_range": m, "ranges": [[9 pe
 range null = not sent, "nan" / "inf" / "-inf" as strings. Lockstep: publishes a step, waits for
 the robot's stamped answer to it (robot_0/cmd_vel) and for the Twist the adapter forwards, then
 the next step. After the last step it listens for the watchdog's zero Twist. OUT (JSON): the
-answers, evaluation records, republished joint states, what came after the last step."""
+answers, evaluation records, republished joint states, what came after the last step. At step 3
+it also sends a malformed JointState (two names, three velocities)."""
 import json
 import sys
 import time
@@ -77,6 +78,8 @@ def main(plan_path, out_path):
         js = JointState(name=JOINTS, velocity=[9.0, 1.0 + 0.1 * k, -0.1 * k])
         js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
         js_pub.publish(js)
+        if k == 3:          # a broken one: two names, three velocities
+            js_pub.publish(JointState(name=JOINTS[1:], velocity=[1.0, 2.0, 3.0]))
         seen = len(twists)
         if not spin_until(lambda: stamp in answers and any(
                 (t[1], t[2]) == answers[stamp] for t in twists[seen:]), 10.0):
