@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState, Range
 from dpso_interfaces.msg import IrProximity
 
 from dpso_common import diagnostics, khepera, qos
+from dpso_common.background import BackgroundWriter
 from dpso_common.params import float_descriptor, int_descriptor
 from dpso_common.rejections import RejectionLog
 from dpso_common.spin import run_node
@@ -77,7 +78,9 @@ class DriverAdapter(Node):
         self.left, self.right = left, right
         ns = self.get_namespace().strip('/')
         self.frame = frame or f'{ns or "robot"}/base_link'
-        self.rejections = RejectionLog(rej_file or None, node=f'driver_adapter {ns}')
+        self.writer = BackgroundWriter()        # file writes off the control path
+        self.rejections = RejectionLog(rej_file or None, writer=self.writer,
+                                       node=f'driver_adapter {ns}')
         if self.rejections.load_error:
             self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
         self.collector = StepCollector(khepera.NUM_SENSORS, step_timeout, tolerance, max_hold,
@@ -164,6 +167,7 @@ class DriverAdapter(Node):
         except Exception:  # noqa: BLE001 - the context may be gone already (Ctrl-C)
             pass
         self.rejections.close()
+        self.writer.close()
 
     # --- wheels ---------------------------------------------------------------------
     def on_joints(self, msg):
