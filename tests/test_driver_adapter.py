@@ -242,3 +242,26 @@ def test_a_standard_driver_drives_the_unchanged_robot_node_to_the_native_score(
     assert json.loads(rej.read_text())['rejected'] == {
         'range_nan': 1, 'range_out_of_limits': 1, 'joint_state_lengths': 1}
     assert robot.poll() is None                         # the robot node ran on, unharmed
+
+
+@pytest.mark.parametrize('param, message', [
+    ('ir_topics:=[ds0,ds1]', 'ir_topics must name 9 different topics'),
+    ('cmd_timeout:=100.0', 'parameter cmd_timeout'),
+    ('max_hold:=1.5', 'parameter max_hold'),
+    ('cmd_vel_topic:=a b', 'bad topic name'),
+])
+def test_bad_parameters_stop_the_adapter_with_one_clear_line(processes, param, message):
+    p = processes.start([sys.executable, '-m', 'driver_adapter.adapter_node', '--ros-args',
+                         '-p', param], stdout=subprocess.PIPE, text=True)
+    out, _ = p.communicate(timeout=30)
+    assert p.returncode == 2, out
+    assert message in out and 'Traceback' not in out, out
+
+
+def test_an_integer_for_a_float_parameter_is_taken(processes):
+    """A YAML `cmd_timeout: 1` means 1.0 s, not a crash."""
+    p = processes.start([sys.executable, '-m', 'driver_adapter.adapter_node', '--ros-args',
+                         '-p', 'cmd_timeout:=1', '-p', 'step_timeout:=1'],
+                        stdout=subprocess.PIPE, text=True)
+    text = processes.read_until(p, 'IR from', max_lines=20)
+    assert 'cmd_timeout 1 s, step_timeout 1 s' in text and p.poll() is None, text

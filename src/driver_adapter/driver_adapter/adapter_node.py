@@ -10,6 +10,8 @@ per reason (RejectionLog, /diagnostics) and dropped.
 """
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              NameValidationException)
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rcl_interfaces.msg import ParameterDescriptor
@@ -41,7 +43,11 @@ class DriverAdapter(Node):
         super().__init__('driver_adapter')
 
         def p(name, default, desc):
-            return self.declare_parameter(name, default, _read_only(desc)).value
+            try:
+                return self._declare(name, default, _read_only(desc))
+            except (InvalidParameterTypeException, InvalidParameterValueException) as e:
+                self.get_logger().fatal(f'parameter {name}: {e}')
+                raise SystemExit(2)
         text = ParameterDescriptor
         ir_topics = list(p('ir_topics', DEFAULT_IR_TOPICS, text(
             description='the driver\'s sensor_msgs/Range topics, one per IR sensor, in ds0..ds8 '
@@ -90,13 +96,17 @@ class DriverAdapter(Node):
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.ir_pub = self.create_publisher(IrProximity, 'ir_proximity', qos_profile_sensor_data)
-        self.twist_pub = self.create_publisher(Twist, cmd_topic, RELIABLE_10)
         self.js_pub = self.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
-        for i, topic in enumerate(ir_topics):
-            self.create_subscription(Range, topic, lambda m, i=i: self.on_range(i, m),
-                                     qos.SENSOR_SUB)
         self.create_subscription(TwistStamped, 'cmd_vel', self.on_cmd, RELIABLE_10)
-        self.create_subscription(JointState, js_topic, self.on_joints, qos.SENSOR_SUB)
+        try:                                    # the driver's names, from parameters
+            self.twist_pub = self.create_publisher(Twist, cmd_topic, RELIABLE_10)
+            for i, topic in enumerate(ir_topics):
+                self.create_subscription(Range, topic, lambda m, i=i: self.on_range(i, m),
+                                         qos.SENSOR_SUB)
+            self.create_subscription(JointState, js_topic, self.on_joints, qos.SENSOR_SUB)
+        except NameValidationException as e:
+            self.get_logger().fatal(f'bad topic name in the parameters: {e}'.replace('\n', ' '))
+            raise SystemExit(2)
         self.create_timer(step_timeout / 2, self.on_step_timer, clock=self.wall)
         self.create_timer(min(cmd_timeout / 5, 0.1), self.on_watchdog, clock=self.wall)
         self.create_timer(1.0, self.rejections.maybe_write, clock=self.wall)
@@ -104,7 +114,20 @@ class DriverAdapter(Node):
             f'driver_adapter: {ns}', ns, self.rejections.counts, self.rejections.write_errors,
             dict(self.counts, stops=self.watchdog.stops))])
         self.get_logger().info(f'IR from {ir_topics[0]}..{ir_topics[-1]}, Twist to {cmd_topic}, '
-                               f'wheels {left!r} / {right!r} of {js_topic}')
+                               f'wheels {left!r} / {right!r} of {js_topic}; cmd_timeout '
+                               f'{cmd_timeout:g} s, step_timeout {step_timeout:g} s')
+
+    def _declare(self, name, default, desc):
+        """declare_parameter, taking an integer where a float is declared (a YAML `1`)."""
+        try:
+            return self.declare_parameter(name, default, desc).value
+        except InvalidParameterTypeException:
+            given = self._parameter_overrides.get(name)
+            if not (isinstance(default, float) and given is not None
+                    and type(given.value) is int):
+                raise
+            return self.declare_parameter(name, float(given.value), desc,
+                                          ignore_override=True).value
 
     def _now(self):
         return self.wall.now().nanoseconds * 1e-9
