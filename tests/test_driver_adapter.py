@@ -265,3 +265,40 @@ def test_an_integer_for_a_float_parameter_is_taken(processes):
                         stdout=subprocess.PIPE, text=True)
     text = processes.read_until(p, 'IR from', max_lines=20)
     assert 'cmd_timeout 1 s, step_timeout 1 s' in text and p.poll() is None, text
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_the_motors_get_a_last_stop_when_the_adapter_is_shut_down(processes, ros_env,
+                                                                   monkeypatch, sig):
+    import time
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+    for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        monkeypatch.setenv(k, ros_env[k])
+    adapter = processes.start([sys.executable, '-m', 'driver_adapter.adapter_node', '--ros-args',
+                               '-r', '__ns:=/robot_0', '-p', 'cmd_timeout:=60.0'],
+                              stdout=subprocess.PIPE, text=True)
+    rclpy.init()
+    node = rclpy.create_node('motor_listener')
+    got = []
+    node.create_subscription(Twist, '/robot_0/driver/cmd_vel', lambda m: got.append(
+        (m.linear.x, m.angular.z)), QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
+
+    def spin_until(cond, timeout):
+        end = time.monotonic() + timeout
+        while not cond() and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        return cond()
+    try:
+        assert spin_until(lambda: node.count_publishers('/robot_0/driver/cmd_vel') >= 1, 30.0)
+        spin_until(lambda: False, 1.0)     # its start-up stop, if it came, has come
+        before = len(got)                  # (and with cmd_timeout 60 s no other stop is due)
+        processes.kill(adapter, sig)
+        assert spin_until(lambda: len(got) > before, 10.0)
+        assert got[-1] == (0.0, 0.0)
+        out, _ = adapter.communicate(timeout=10)
+        assert adapter.returncode == 0 and 'Traceback' not in out, out
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
