@@ -212,7 +212,9 @@ def test_a_standard_driver_drives_the_unchanged_robot_node_to_the_native_score(
     rej = tmp_path / 'rejections_adapter.json'
     adapter = processes.start(
         [sys.executable, '-m', 'driver_adapter.adapter_node', '--ros-args', '-r', '__ns:=/robot_0',
-         '-p', 'cmd_timeout:=1.0', '-p', f'rejections_file:={rej}',
+         # step_timeout: generous, so that a busy machine's pause between two of a step's nine
+         # messages never sends a step out incomplete (it would differ from the plan)
+         '-p', 'cmd_timeout:=1.0', '-p', 'step_timeout:=0.5', '-p', f'rejections_file:={rej}',
          '-p', 'left_wheel_joint:=khepera_left_wheel',
          '-p', 'right_wheel_joint:=khepera_right_wheel'], log_path=str(tmp_path / 'adapter.log'))
     out = tmp_path / 'driver.json'
