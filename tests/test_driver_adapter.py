@@ -251,6 +251,7 @@ def test_a_standard_driver_drives_the_unchanged_robot_node_to_the_native_score(
     ('cmd_timeout:=100.0', 'parameter cmd_timeout'),
     ('max_hold:=1.5', 'parameter max_hold'),
     ('cmd_vel_topic:=a b', 'bad topic name'),
+    ('stamp_tolerance:=0.04', 'two steps would merge'),
 ])
 def test_bad_parameters_stop_the_adapter_with_one_clear_line(processes, param, message):
     p = processes.start([sys.executable, '-m', 'driver_adapter.adapter_node', '--ros-args',

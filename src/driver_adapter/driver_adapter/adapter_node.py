@@ -83,6 +83,10 @@ class DriverAdapter(Node):
             self.get_logger().fatal(f'ir_topics must name {khepera.NUM_SENSORS} different '
                                     f'topics (ds0..ds8), got {ir_topics}')
             raise SystemExit(2)
+        if tolerance >= control_dt / 2:
+            self.get_logger().fatal(f'stamp_tolerance ({tolerance:g} s) must be under half of '
+                                    f'control_dt ({control_dt:g} s), or two steps would merge')
+            raise SystemExit(2)
         self.left, self.right = left, right
         ns = self.get_namespace().strip('/')
         self.frame = frame or f'{ns or "robot"}/base_link'
