@@ -1,8 +1,10 @@
 """What recording costs: the same distributed run with and without --record, back to back,
-`--pairs` times (plain first in each pair). Per run: real-time factor (sim s / wall s of
-summary.json), CPU time of every process of the run, the recorder's own CPU time and the bag's
-size. Prints, last, the median over pairs of the real-time factor lost to recording as
-`record_rtf_cost: <value> %` (before it: the CPU added, the bag size per simulated minute).
+`--pairs` times (plain first in each pair). Per run: the learning phase's real-time factor
+(summary.json learning_realtime_factor: sim s per wall s from the first simulated step to the
+last), the whole run's (sim s / wall s, start-up and outputs included), CPU time of every
+process of the run, the recorder's own CPU time and the bag's size. Prints, last, the median
+over pairs of the learning real-time factor lost to recording as `record_rtf_cost: <value> %`
+(before it: the CPU added, the bag size per simulated minute).
 
     python -m dpso_experiments.bench_record [--pairs 3] [--robots 10] [--iterations 3]
 
@@ -31,7 +33,8 @@ def one_run(out, args, record):
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     with open(os.path.join(out, 'summary.json')) as f:
         s = json.load(f)
-    row = dict(rtf=s['sim_seconds'] / s['wall_seconds'], sim=s['sim_seconds'],
+    row = dict(rtf=s['learning_realtime_factor'], whole=s['sim_seconds'] / s['wall_seconds'],
+               sim=s['sim_seconds'],
                cpu=after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime,
                load=os.getloadavg()[0])
     if record:
@@ -58,7 +61,8 @@ def main(argv=None):
             cpu_added.append(100 * (rec['cpu'] / plain['cpu'] - 1))
             mb_min.append(rec['bag_mb'] / (rec['sim'] / 60))
             print(f"pair {i}: real-time factor {plain['rtf']:.2f} -> {rec['rtf']:.2f} "
-                  f"(cost {cost[-1]:.1f} %), CPU {plain['cpu']:.1f} -> {rec['cpu']:.1f} s "
+                  f"(cost {cost[-1]:.1f} %; whole run {plain['whole']:.2f} -> "
+                  f"{rec['whole']:.2f}), CPU {plain['cpu']:.1f} -> {rec['cpu']:.1f} s "
                   f"(recorder {rec['recorder_cpu']:.1f} s), bag {rec['bag_mb']:.1f} MB, "
                   f"load {plain['load']:.1f} / {rec['load']:.1f}", flush=True)
     finally:
