@@ -77,7 +77,7 @@ def test_a_restarted_robot_resumes_from_its_own_checkpoint(lbest_run, processes)
     out, _, env = lbest_run
     saved = checkpoint(out, 2)
     exe = [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args', '-p', 'robot_id:=2',
-           '-p', f'robots:={ROBOTS}', '-p', f'swarm_size:={ROBOTS}', '-p', 'iterations:=3',
+           '-p', f'robots:={ROBOTS}', '-p', f'particles:={ROBOTS}', '-p', 'iterations:=3',
            '-p', f'state_dir:={out / "state"}', '-r', '__ns:=/robot_2']
     p = processes.start(exe, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     text = processes.read_until(p, 'resumed from checkpoint')

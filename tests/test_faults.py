@@ -174,7 +174,7 @@ def test_corrupt_checkpoint_is_reported_and_the_previous_one_used(tmp_path, proc
     with pytest.raises(CorruptStateError):
         load_state(ckpt)
     exe = [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args', '-p', 'robot_id:=0',
-           '-p', 'robots:=2', '-p', 'swarm_size:=2', '-p', 'iterations:=3',
+           '-p', 'robots:=2', '-p', 'particles:=2', '-p', 'iterations:=3',
            '-p', f'state_dir:={state}', '-r', '__ns:=/robot_0']
     p = processes.start(exe, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     text = processes.read_until(p, 'resumed from checkpoint')

@@ -35,8 +35,8 @@ def test_ros_path_and_engine_score_identically(processes, tmp_path, robots, shuf
     processes.start(sim, log_path=str(tmp_path / 'sim.log'))
     for r in range(robots):
         robot = [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args',
-                 '-p', f'robot_id:={r}', '-p', f'robots:={robots}', '-p', 'mode:=test',
-                 '-p', f'test_repeats:={REPEATS}', '-p', 'eval_seconds:=5.0',
+                 '-p', f'robot_id:={r}', '-p', f'robots:={robots}', '-p', 'task:=test',
+                 '-p', f'final_test_repeats:={REPEATS}', '-p', 'eval_seconds:=5.0',
                  '-p', f'shuffle:={shuffle}', '-p', f'seed:={SEED}',
                  '-p', 'test_weights:=[' + ','.join(repr(float(x)) for x in w) + ']',
                  '-p', f'state_dir:={tmp_path}', '-r', f'__ns:=/robot_{r}']
@@ -80,16 +80,16 @@ def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood):
            '-p', f'seed:={SEED}', '-p', 'step_timeout:=10.0']   # a loaded machine: no give-up
     processes.start(sim, log_path=str(tmp_path / 'sim.log'))
     relpos = [sys.executable, '-m', 'relpos_emulator.relpos_node', '--ros-args',
-              '-p', f'robots:={robots}', '-p', f'seed:={SEED}', '-p', 'range_noise:=0.0',
-              '-p', 'bearing_noise_deg:=0.0', '-p', 'occlusion:=false',
+              '-p', f'robots:={robots}', '-p', f'seed:={SEED}', '-p', 'relpos_range_noise:=0.0',
+              '-p', 'relpos_bearing_noise_deg:=0.0', '-p', 'occlusion:=false',
               '-p', 'use_sim_time:=true']
     processes.start(relpos, log_path=str(tmp_path / 'relpos.log'))
     for r in range(robots):
         robot = [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args',
-                 '-p', f'robot_id:={r}', '-p', f'robots:={robots}', '-p', f'swarm_size:={robots}',
+                 '-p', f'robot_id:={r}', '-p', f'robots:={robots}', '-p', f'particles:={robots}',
                  '-p', f'iterations:={iters}', '-p', 'eval_seconds:=2.0',
                  '-p', 'shuffle_seconds:=1.0', '-p', f'neighborhood:={neighborhood}',
-                 '-p', 'radius:=1.2', '-p', 'final_repeats:=0', '-p', f'seed:={SEED}',
+                 '-p', 'radius:=1.2', '-p', 'final_select_repeats:=0', '-p', f'seed:={SEED}',
                  '-p', 'lockstep_wait:=5.0', '-p', f'state_dir:={tmp_path}',
                  '-p', f'key_dir:={keys}',
                  '-r', f'__ns:=/robot_{r}']

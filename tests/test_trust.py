@@ -104,7 +104,7 @@ def test_a_full_disk_is_reported_and_the_robot_goes_on(tmp_path, processes):
                      'robots:=1'], log_path=str(tmp_path / 'sim.log'))
     robot = processes.start(
         [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args', '-p', 'robot_id:=0',
-         '-p', 'robots:=1', '-p', 'mode:=test', '-p', 'test_repeats:=1000',
+         '-p', 'robots:=1', '-p', 'task:=test', '-p', 'final_test_repeats:=1000',
          '-p', 'eval_seconds:=0.5', '-p', 'shuffle_seconds:=0.1', '-p', f'state_dir:={tmp_path}',
          '-r', '__ns:=/robot_0'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     text = processes.read_until(robot, 'file writes failed', max_lines=200)

@@ -45,14 +45,12 @@ import rclpy
 from dpso_common import diagnostics, seeds
 from dpso_common.background import BackgroundWriter
 from dpso_common.diff_drive import twist_to_wheels, wheel_to_joint_velocity
-from dpso_common.khepera import CONTROL_DT
-from dpso_common.params import float_descriptor as _fdesc, int_descriptor as _idesc
+from dpso_common.params import declare
 from dpso_common.rejections import RejectionLog
 from dpso_common.spin import run_node
 from rclpy.node import Node
 from rclpy.qos import (QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy,
                        qos_profile_sensor_data)
-from rcl_interfaces.msg import ParameterDescriptor
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistStamped
@@ -64,6 +62,7 @@ from dpso_interfaces.msg import IrProximity, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive
 
 from .pose_file import PoseFileWriter
+from .spec import SPEC
 from .world import World, WorldConfig
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -89,57 +88,16 @@ class ArenaSim(Node):
 
     def __init__(self):
         super().__init__('arena_sim')
-        p = self.declare_parameter
-        self.n = p('robots', 10, _idesc('number of robots (namespaces robot_0 .. robot_<n-1>)',
-                                        1, 100)).value
-        arena = p('arena_size', 3.0, _fdesc('side of the square arena [m]', 0.5, 100.0)).value
-        seed = p('seed', 0, _idesc('seed of the world generator: one seed gives one run')).value
-        final_test = p('final_test', '', ParameterDescriptor(
-            description="a test of the final protocol ('alone' or 'team'; its streams: "
-                        "seeds.final_test_seed); '' = the run seed's own")).value
-        try:
-            seed = seeds.final_test_seed(seed, final_test)
-        except ValueError as e:
-            self.get_logger().fatal(str(e))
-            raise SystemExit(2)
-        slip = p('slip_noise', 0.1, _fdesc('relative uniform wheel slip per step', 0.0, 1.0)).value
-        ir_noise = p('ir_noise', 0.05, _fdesc('IR noise amplitude at max range', 0.0, 1.0)).value
-        dt = p('control_dt', CONTROL_DT, _fdesc('control step [s]', 0.001, 1.0)).value
-        substeps = p('substeps', WorldConfig.substeps,
-                     _idesc('physics substeps per control step', 1, 1000)).value
-        ir_model = p('ir_model', 'linear', ParameterDescriptor(
-            description="IR response: 'linear' (the paper's simulation) or 'khepera3' (the "
-                        "calibrated Khepera III table, real-robot stand-in)")).value
-        bumper = p('bumper_radius', WorldConfig.bumper_radius, _fdesc(
-            'contact radius of a robot (foam bumper ring) [m]', 0.06, 1.0)).value
-        self.mode = p('mode', 'lockstep', ParameterDescriptor(
-            description="'lockstep': step when every live robot answered; "
-                        "'realtime': step on a wall timer")).value
-        rtf = p('realtime_factor', 1.0, _fdesc('sim s per wall s in realtime mode',
-                                               0.01, 1000.0)).value
-        self.step_timeout = p('step_timeout', 1.0, _fdesc(
-            'wall s a step waits for a silent robot before treating it as stopped',
-            0.001, 3600.0)).value
-        self.startup_timeout = p('startup_timeout', 60.0, _fdesc(
-            'wall s to wait for all robots before starting anyway', 0.0, 86400.0)).value
-        self.clock_every = p('clock_every', 1, _idesc('publish /clock every N steps',
-                                                      1, 100000)).value
-        self.poses_every = p('poses_every', 1, _idesc('publish true poses every N steps',
-                                                      1, 100000)).value
-        self.max_steps = p('max_steps', 0, _idesc('stop after this many steps (0 = unlimited)',
-                                                  0, 2**62)).value
-        self.log_every = p('log_every', 1000, _idesc(
-            'debug log line (sim time, real-time factor) every N steps', 1, 10**9)).value
-        self.wait_for_recorder = p('wait_for_recorder', False, ParameterDescriptor(
-            description='lockstep: start stepping only once the bag recorder '
-                        '(dpso_experiments recorder) has matched every stream of the run')).value
-        rej_file = p('rejections_file', '', ParameterDescriptor(
-            description='JSON file of rejected cmd_vel counts per reason ("" = none)')).value
-        pose_log = p('pose_log', '', ParameterDescriptor(
-            description='file of every step\'s true poses (arena_sim.pose_file; "" = none)',
-            read_only=True)).value
-        if self.mode not in ('lockstep', 'realtime'):
-            raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+        p = declare(self, SPEC)
+        self.n, self.mode = p['robots'], p['mode']
+        self.step_timeout, self.startup_timeout = p['step_timeout'], p['startup_timeout']
+        self.clock_every, self.poses_every = p['clock_every'], p['poses_every']
+        self.max_steps, self.log_every = p['max_steps'], p['log_every']
+        self.wait_for_recorder = p['wait_for_recorder']
+        arena, slip, ir_noise, dt = p['arena_size'], p['slip_noise'], p['ir_noise'], p['control_dt']
+        substeps, ir_model, bumper = p['substeps'], p['ir_model'], p['bumper_radius']
+        rtf, rej_file, pose_log = p['realtime_factor'], p['rejections_file'], p['pose_log']
+        seed = seeds.final_test_seed(p['seed'], p['final_test'])
 
         self.cfg = WorldConfig(arena_size=arena, n_robots=self.n, slip_noise=slip,
                                ir_noise=ir_noise, control_dt=dt, substeps=substeps,

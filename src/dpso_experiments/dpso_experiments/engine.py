@@ -34,56 +34,74 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from arena_sim import spec as sim_spec
 from arena_sim.world import Arenas, WorldConfig
 from dpso_common import seeds
 from dpso_common.angles import wrap_angle
+from dpso_common.config import OCCLUSION, RELPOS_RATE, ROBOTS, SEED
 from dpso_common.diff_drive import command_round_trip
 from dpso_common.khepera import CONTROL_DT, MAX_WHEEL_SPEED
 from dpso_robot.agent import Agent, AgentConfig, FixedSchedule
 from dpso_robot.learner import RobotLearner, assign_particles
+from dpso_robot import spec as robot_spec
 from dpso_robot.pso import PsoParams
+from dpso_robot.spec import check_team
 from dpso_robot.stepper import SwarmStepper
+from relpos_emulator import spec as relpos_spec
 from relpos_emulator.model import RelPosConfig, exact, measure
 
 from dpso_robot import relpos_rounds as rounds
 
 from . import protocol
+from .spec import SYNC_SPREAD
 
-RELPOS_HZ = 15.0
+RELPOS_HZ = RELPOS_RATE.default
 NEIGHBOUR_RADII = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)   # Table 2: true counts recorded for each
 DT_NS = round(CONTROL_DT * 1e9)                     # control step [ns] (paper: 64 ms)
 
 
+# Each field's Param (dpso_common.config): its default, type and range are the nodes' and
+# scripts/run's. Two fields keep the engine's names for particles and neighborhood:
+# swarm_size and neighbourhood key the archived runs (docs/report/archive, campaign resume).
+_P = dict(robots=ROBOTS, swarm_size=robot_spec.PARTICLES, iterations=robot_spec.ITERATIONS,
+          eval_seconds=robot_spec.EVAL_SECONDS, shuffle_seconds=robot_spec.SHUFFLE_SECONDS,
+          shuffle=robot_spec.SHUFFLE, neighbourhood=robot_spec.NEIGHBORHOOD,
+          radius=robot_spec.RADIUS, occlusion=OCCLUSION,
+          relpos_range_noise=relpos_spec.RELPOS_RANGE_NOISE,
+          relpos_bearing_noise_deg=relpos_spec.RELPOS_BEARING_NOISE_DEG,
+          ir_model=sim_spec.IR_MODEL, bumper_radius=sim_spec.BUMPER_RADIUS,
+          sync_spread=SYNC_SPREAD, final_select_repeats=robot_spec.FINAL_SELECT_REPEATS,
+          final_test_repeats=robot_spec.FINAL_TEST_REPEATS, final_team_robots=ROBOTS, seed=SEED)
+
+
 @dataclass
 class RunConfig:
-    robots: int = 10
-    swarm_size: int = 10
-    iterations: int = 50
-    eval_seconds: float = 30.0
-    shuffle_seconds: float = 3.0
-    shuffle: str = 'reposition'         # 'reposition' (simulation) | 'random_walk' (real robots)
-    neighbourhood: str = 'lbest'        # 'lbest' | 'model_a' | 'model_b'
-    radius: float = 1.2                 # Model B communication radius [m]
-    occlusion: bool = False             # relative positioning blocked by robots (real robots)
-    relpos_range_noise: float = 0.0     # relative range error (0: the simulation's exact ranges)
-    relpos_bearing_noise_deg: float = 0.0   # bearing error std dev [deg]
-    ir_model: str = 'linear'            # 'linear' (paper's simulation) | 'khepera3' (real robots)
-    bumper_radius: float = 0.06         # contact radius [m] (0.06: the bare 12 cm body)
-    sync_spread: float = 0.0            # robots start within this many s of each other [s]
+    robots: int = _P['robots'].default
+    swarm_size: int = _P['swarm_size'].default
+    iterations: int = _P['iterations'].default
+    eval_seconds: float = _P['eval_seconds'].default
+    shuffle_seconds: float = _P['shuffle_seconds'].default
+    shuffle: str = _P['shuffle'].default
+    neighbourhood: str = _P['neighbourhood'].default
+    radius: float = _P['radius'].default
+    occlusion: bool = _P['occlusion'].default
+    relpos_range_noise: float = _P['relpos_range_noise'].default
+    relpos_bearing_noise_deg: float = _P['relpos_bearing_noise_deg'].default
+    ir_model: str = _P['ir_model'].default
+    bumper_radius: float = _P['bumper_radius'].default
+    sync_spread: float = _P['sync_spread'].default
     final: bool = True
-    final_select_repeats: int = 5
-    final_test_repeats: int = 40
-    final_team_robots: int = 10
-    seed: int = 0
+    final_select_repeats: int = _P['final_select_repeats'].default
+    final_test_repeats: int = _P['final_test_repeats'].default
+    final_team_robots: int = _P['final_team_robots'].default
+    seed: int = _P['seed'].default
     record_positions: bool = False      # robot poses once per simulated second
 
     def __post_init__(self):
-        if self.neighbourhood not in ('lbest', 'model_a', 'model_b'):
-            raise ValueError(f'unknown neighbourhood {self.neighbourhood!r}')
-        if self.neighbourhood != 'lbest' and self.robots != self.swarm_size:
-            raise ValueError('Model A/B need one particle per robot (robots == swarm_size)')
-        if self.sync_spread < 0:
-            raise ValueError('sync_spread must be >= 0')
+        """Every field checked against its Param (ConfigError, a ValueError)."""
+        for name, p in _P.items():
+            setattr(self, name, p.coerce(getattr(self, name)))
+        check_team(self.robots, self.swarm_size, self.neighbourhood)
 
     def world_config(self, robots=None):
         return WorldConfig(n_robots=self.robots if robots is None else robots,

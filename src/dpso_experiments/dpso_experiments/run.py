@@ -13,57 +13,67 @@ import sys
 
 import yaml
 
-DEFAULTS = dict(robots=10, particles=10, iterations=10, eval_seconds=30.0, shuffle_seconds=3.0,
-                neighborhood='lbest', radius=1.2, shuffle='reposition', seed=0, out='results/run',
-                skip_final=False, final_select_repeats=5, final_test_repeats=40,
-                occlusion=False, relpos_max_range=5.0, relpos_range_noise=0.0,
-                ir_model='linear', bumper_radius=0.06, sync_spread=0.0,
-                mode='lockstep', realtime_factor=1.0,
-                step_timeout=1.0, on_child_exit='stop', timeout=3600.0, stagger=0.0,
-                clock_every=16, record=False)
+from dpso_common.config import ConfigError
+
+from .spec import SPEC, check
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):               # one line, exit code 2 (not argparse's usage)
+        raise ConfigError(message)
+
+
+def _parser():
+    ap = _Parser(prog='scripts/run', description=__doc__,
+                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--config', help='YAML file with any of the keys below (a flag is its key '
+                    'with dashes; flags win)')
+    for p in SPEC:
+        if p.type is bool:
+            ap.add_argument(p.flag, action=argparse.BooleanOptionalAction, default=None,
+                            help=p.describe())
+        else:
+            ap.add_argument(p.flag, metavar=p.name.upper(), help=p.describe())
+    return ap
+
+
+def _load_yaml(path):
+    try:
+        with open(path) as f:
+            loaded = yaml.safe_load(f)
+    except OSError as e:
+        raise ConfigError(f'--config {path}: {e.strerror}') from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f'--config {path}: not YAML: ' + ' '.join(str(e).split())) from None
+    return SPEC.coerce({} if loaded is None else loaded, source=path)
+
+
+def options(argv=None):
+    """The run's options (a dict, every key of SPEC): defaults, then --config's keys, then the
+    flags, each checked against its Param; ConfigError (one line) when one does not fit."""
+    a = vars(_parser().parse_args(argv))
+    opts = SPEC.defaults()
+    path = a.pop('config')
+    if path:
+        opts.update(_load_yaml(path))
+    for p in SPEC:
+        given = a[p.name]
+        if given is None:
+            continue
+        try:
+            opts[p.name] = given if p.type is bool else p.parse(given)
+        except ConfigError as e:
+            raise ConfigError(f'{p.flag}{str(e)[len(p.name):]}') from None
+    check(opts)
+    return opts
 
 
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(prog='scripts/run', description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--config', help='YAML file with any of the options below (flags win)')
-    ap.add_argument('--robots', type=int, help='team size: 1, 2, 5 or 10 (default 10)')
-    ap.add_argument('--particles', type=int, help='swarm size (default 10, Table 1)')
-    ap.add_argument('--iterations', type=int, help='PSO iterations after the initial '
-                    'evaluation (default 10; the paper: 50)')
-    ap.add_argument('--eval-seconds', type=float, help='evaluation length [s] (default 30)')
-    ap.add_argument('--neighborhood', choices=['lbest', 'model_a', 'model_b'])
-    ap.add_argument('--radius', type=float, help='Model B radius [m] (default 1.2)')
-    ap.add_argument('--shuffle', choices=['random_walk', 'reposition'])
-    ap.add_argument('--seed', type=int)
-    ap.add_argument('--out', help='output directory (default results/run)')
-    ap.add_argument('--skip-final', action='store_true', default=None,
-                    help='skip the end protocol (selection, 40 runs alone, 40 with the team)')
-    ap.add_argument('--record', action='store_true', default=None,
-                    help='record the run\'s topics to OUT/bag (MCAP, rosbag2 layout)')
-    ap.add_argument('--final-test-repeats', type=int, help='end protocol runs (default 40)')
-    ap.add_argument('--on-child-exit', choices=['stop', 'restart'],
-                    help='a child process that dies: stop the run (exit code 3), or restart '
-                         'it (a robot resumes from its checkpoint; arena_sim and '
-                         'relpos_emulator start again); restarts are logged and counted in '
-                         'summary.json "restarts" (default stop)')
-    a = ap.parse_args(argv)
-    opts = dict(DEFAULTS)
-    if a.config:
-        with open(a.config) as f:
-            loaded = yaml.safe_load(f) or {}
-        unknown = set(loaded) - set(DEFAULTS)
-        if unknown:
-            ap.error(f'unknown keys in {a.config}: {sorted(unknown)}')
-        opts.update(loaded)
-    for k, v in vars(a).items():
-        if k != 'config' and v is not None:
-            opts[k] = v
-    if opts['particles'] % opts['robots']:
-        ap.error('--particles must be a multiple of --robots')
-    if opts['neighborhood'] != 'lbest' and opts['particles'] != opts['robots']:
-        ap.error('model_a and model_b need one particle per robot (the paper, Sec. 4.1)')
-    return argparse.Namespace(**opts)
+    """options() as a Namespace; a bad option: its one-line message on stderr, exit code 2."""
+    try:
+        return argparse.Namespace(**options(argv))
+    except ConfigError as e:
+        print(f'scripts/run: error: {e}', file=sys.stderr)
+        sys.exit(2)
 
 
 def ros_env():

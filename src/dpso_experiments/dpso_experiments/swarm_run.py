@@ -94,20 +94,21 @@ class SwarmRun:
         o = self.o
         self.procs.start('relpos_emulator', [executable('relpos_emulator', 'relpos_emulator')]
                          + ros_args(dict(robots=robots, seed=o.seed, occlusion=o.occlusion,
-                                         max_range=o.relpos_max_range, use_sim_time=True,
-                                         range_noise=o.relpos_range_noise,
-                                         bearing_noise_deg=3.0 if o.relpos_range_noise else 0.0,
+                                         relpos_max_range=o.relpos_max_range, use_sim_time=True,
+                                         relpos_range_noise=o.relpos_range_noise,
+                                         relpos_bearing_noise_deg=(
+                                             3.0 if o.relpos_range_noise else 0.0),
                                          body_radius=o.bumper_radius,
                                          rejections_file=os.path.join(
                                              self.state_dir, 'rejections_relpos_emulator.json'))))
 
     def start_robot(self, r, robots, **extra):
         o = self.o
-        params = dict(robot_id=r, robots=robots, swarm_size=o.particles,
+        params = dict(robot_id=r, robots=robots, particles=o.particles,
                       iterations=o.iterations, eval_seconds=o.eval_seconds,
                       shuffle_seconds=o.shuffle_seconds, shuffle=o.shuffle,
                       neighborhood=o.neighborhood, radius=o.radius, seed=o.seed,
-                      final_repeats=0 if o.skip_final else o.final_select_repeats,
+                      final_select_repeats=0 if o.skip_final else o.final_select_repeats,
                       use_sim_time=True, key_dir=self.key_dir,   # nonce: in its keyring
                       # lockstep: wait for what a segment end needs (the engine's numbers)
                       lockstep_wait=LOCKSTEP_WAIT if o.mode == 'lockstep' else 0.0)
@@ -203,8 +204,8 @@ class SwarmRun:
         self.monitor.reset(robots, label, max_records=2 * o.final_test_repeats)
         self.start_sim(robots, final_test=label)
         for r in range(robots):
-            self.start_robot(r, robots, mode='test', test_weights=list(weights),
-                             test_repeats=o.final_test_repeats, final_test=label)
+            self.start_robot(r, robots, task='test', test_weights=list(weights),
+                             final_test_repeats=o.final_test_repeats, final_test=label)
         total = robots * o.final_test_repeats
         bar = tqdm(total=total, desc=label, unit='eval', dynamic_ncols=True, mininterval=1.0)
 

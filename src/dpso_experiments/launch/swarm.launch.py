@@ -7,55 +7,55 @@ N --out DIR --nonce` (on a real robot: a directory holding only that robot's key
 keyring); run_nonce:=HEX overrides the keyring's nonce (docs/SECURITY.md). Without key_dir the
 robots sign nothing and accept no particle best.
 record:=true records the run's topics to an MCAP bag (bag:=DIR; default rosbag2_<date>-<time>);
-with the simulator, lockstep then starts once the recorder has matched every stream."""
+with the simulator, lockstep then starts once the recorder has matched every stream.
+Every argument, its default, range and description: dpso_experiments.spec.LAUNCH (the
+parameters' own Params), shown by `ros2 launch dpso_experiments swarm.launch.py --show-args`."""
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-ARGS = {
-    'robots': '10', 'particles': '10', 'iterations': '50', 'eval_seconds': '30.0',
-    'neighborhood': 'lbest', 'radius': '1.2', 'shuffle': 'reposition', 'seed': '0',
-    'final_repeats': '5', 'state_dir': '', 'occlusion': 'false', 'sim': 'true',
-    'key_dir': '', 'run_nonce': '', 'record': 'false', 'bag': '',
-}
+from arena_sim.spec import SPEC as SIM
+from dpso_experiments.spec import LAUNCH, launch_text
+from dpso_robot.spec import SPEC as ROBOT
+from relpos_emulator.spec import SPEC as RELPOS
+
+ARGS = {p.name: launch_text(p.default) for p in LAUNCH}
+
+
+def _values(context):
+    """Every argument parsed and checked against its Param (a ConfigError names the bad one)."""
+    return {k: LAUNCH[k].parse(LaunchConfiguration(k).perform(context)) for k in ARGS}
 
 
 def _robots(context):
-    c = {k: LaunchConfiguration(k).perform(context) for k in ARGS}
-    sim_time = c['sim'].lower() == 'true'
+    c = _values(context)
     nodes = []
-    for r in range(int(c['robots'])):
+    for r in range(c['robots']):
         nodes.append(Node(
             package='dpso_robot', executable='robot', namespace=f'robot_{r}', output='screen',
-            parameters=[{
-                'robot_id': r, 'robots': int(c['robots']), 'swarm_size': int(c['particles']),
-                'iterations': int(c['iterations']), 'eval_seconds': float(c['eval_seconds']),
-                'neighborhood': c['neighborhood'], 'radius': float(c['radius']),
-                'shuffle': c['shuffle'], 'seed': int(c['seed']),
-                'final_repeats': int(c['final_repeats']), 'state_dir': c['state_dir'],
-                'key_dir': c['key_dir'], 'run_nonce': c['run_nonce'],
-                'use_sim_time': sim_time}]))
-    if c['record'].lower() == 'true':   # started before the robots: it hears their first words
+            parameters=[dict({k: v for k, v in c.items() if k in ROBOT}, robot_id=r,
+                             use_sim_time=c['sim'])]))
+    if c['record']:   # started before the robots: it hears their first words
         nodes.insert(0, Node(package='dpso_experiments', executable='recorder', output='screen',
-                             parameters=[{'robots': int(c['robots']), 'bag': c['bag']}]))
+                             parameters=[{'robots': c['robots'], 'bag': c['bag']}]))
     return nodes
 
 
+def _drivers(context):
+    c = _values(context)
+    if not c['sim']:
+        return []
+    return [
+        Node(package='arena_sim', executable='arena_sim', output='screen',
+             parameters=[dict({k: v for k, v in c.items() if k in SIM},
+                              wait_for_recorder=c['record'])]),
+        Node(package='relpos_emulator', executable='relpos_emulator', output='screen',
+             parameters=[dict({k: v for k, v in c.items() if k in RELPOS}, use_sim_time=True)]),
+    ]
+
+
 def generate_launch_description():
-    sim = IfCondition(LaunchConfiguration('sim'))
     return LaunchDescription(
-        [DeclareLaunchArgument(k, default_value=v) for k, v in ARGS.items()] + [
-            Node(package='arena_sim', executable='arena_sim', output='screen', condition=sim,
-                 parameters=[{'robots': LaunchConfiguration('robots'),
-                              'seed': LaunchConfiguration('seed'),
-                              'wait_for_recorder': LaunchConfiguration('record')}]),
-            Node(package='relpos_emulator', executable='relpos_emulator', output='screen',
-                 condition=sim,
-                 parameters=[{'robots': LaunchConfiguration('robots'),
-                              'seed': LaunchConfiguration('seed'),
-                              'occlusion': LaunchConfiguration('occlusion'),
-                              'use_sim_time': True}]),
-            OpaqueFunction(function=_robots),
-        ])
+        [DeclareLaunchArgument(p.name, default_value=ARGS[p.name], description=p.describe())
+         for p in LAUNCH] + [OpaqueFunction(function=_drivers), OpaqueFunction(function=_robots)])

@@ -15,7 +15,6 @@ from collections import OrderedDict
 
 import numpy as np
 from geometry_msgs.msg import TwistStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -23,8 +22,10 @@ from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, 
                                  RelativePositions)
 from dpso_interfaces.srv import RandomizePose
 
-from dpso_common import diagnostics, diff_drive, khepera, qos, seeds
+from dpso_common import diagnostics, diff_drive, qos, seeds
 from dpso_common.background import BackgroundWriter, CsvLog
+from dpso_common.config import ConfigError
+from dpso_common.params import declare
 from dpso_common.rejections import RejectionLog
 from dpso_common.spin import run_node
 
@@ -32,6 +33,7 @@ from . import relpos_rounds, signing, validation
 from .agent import Agent, AgentConfig, FixedSchedule
 from .learner import BestRecord, RobotLearner, assign_particles
 from .pso import PsoParams
+from .spec import SPEC, check
 from .state import load_latest_good, save_state
 from .stepper import SwarmStepper
 
@@ -48,49 +50,18 @@ RELPOS_KEPT = 32                # relative-position measurements buffered by sta
 
 
 class RobotNode(Node):
-    PARAMS = {
-        'robot_id': (0, 'this robot [index, 0-based]'),
-        'robots': (10, 'robots in the team'),
-        'swarm_size': (10, 'PSO particles in the swarm (Table 1)'),
-        'iterations': (50, 'PSO iterations after the initial evaluation'),
-        'eval_seconds': (30.0, 'length of one evaluation [s]'),
-        'shuffle_seconds': (3.0, 'shuffle between evaluations [s]'),
-        'shuffle': ('reposition', "'random_walk' (real robots) or 'reposition' (simulator)"),
-        'neighborhood': ('lbest', "'lbest', 'model_a' or 'model_b'"),
-        'radius': (1.2, 'Model B communication radius [m]'),
-        'final_repeats': (5, 'final selection: evaluations per candidate (0 = skip)'),
-        'seed': (0, 'run seed; streams derived in dpso_common.seeds'),
-        'final_test': ('', "'test' mode: which test of the final protocol ('alone' or 'team'; "
-                           "its streams: seeds.final_test_seed); '' = the run seed's own"),
-        'control_dt': (khepera.CONTROL_DT, 'expected interval of the IR readings [s]'),
-        'max_speed': (khepera.MAX_WHEEL_SPEED, 'wheel speed cap [m/s]'),
-        'axle_length': (diff_drive.AXLE_LENGTH, 'wheel separation [m]'),
-        'state_dir': ('', 'directory for checkpoints and the evaluation log ("" = none)'),
-        'mode': ('learn', "'learn' (PSO) or 'test' (evaluate test_weights repeatedly)"),
-        'test_weights': ([0.0] * 24, "the 24 weights evaluated in 'test' mode"),
-        'test_repeats': (40, "evaluations in 'test' mode"),
-        'status_every': (16, 'publish learning_status every N readings'),
-        'start_time': (0.0, 'time [s] of the readings at which learning starts; earlier '
-                            'readings are answered with a stop'),
-        'lockstep_wait': (0.0, 'wall s a reading that ends a segment may wait for the relative '
-                               'positions and particle bests it needs (lockstep simulation: the '
-                               'same numbers as the headless engine); 0 = never wait'),
-        'relpos_rate': (15.0, 'rounds per second of the relative-positioning board [Hz]'),
-        'key_dir': ('', 'directory with robot_<id>.key (this robot\'s, mode 0600) and '
-                        'keyring.json; "" = sign nothing, accept no particle best'),
-        'run_nonce': ('', 'per-run nonce (hex) that every signature covers'),
-    }
-
     def __init__(self):
         super().__init__('dpso_robot')
-        for name, (default, desc) in self.PARAMS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=desc))
-        p = {n: self.get_parameter(n).value for n in self.PARAMS}
-        self.p = p
+        p = self.p = declare(self, SPEC)
+        try:
+            check(p)
+        except ConfigError as e:
+            self.get_logger().fatal(f'bad parameter: {e}')
+            raise SystemExit(2)
         self.rid = int(p['robot_id'])
         # the particles each robot manages (learning only; a test evaluates one fixed controller)
-        self.assignment = (assign_particles(int(p['robots']), int(p['swarm_size']))
-                           if p['mode'] == 'learn' else [[] for _ in range(int(p['robots']))])
+        self.assignment = (assign_particles(int(p['robots']), int(p['particles']))
+                           if p['task'] == 'learn' else [[] for _ in range(int(p['robots']))])
         self.owner_of = {pid: r for r, pids in enumerate(self.assignment) for pid in pids}
         self.writer = BackgroundWriter()     # file writes off the control path
         self.rejections = RejectionLog(
@@ -113,16 +84,17 @@ class RobotNode(Node):
         self._ckpt = None
         cfg = AgentConfig(iterations=int(p['iterations']), eval_seconds=float(p['eval_seconds']),
                           shuffle_seconds=float(p['shuffle_seconds']), shuffle=p['shuffle'],
-                          final_repeats=int(p['final_repeats']), max_speed=float(p['max_speed']))
+                          final_repeats=int(p['final_select_repeats']),
+                          max_speed=float(p['max_speed']))
         self.cfg = cfg
-        if p['mode'] == 'test':
+        if p['task'] == 'test':
             try:
                 seed = seeds.final_test_seed(p['seed'], p['final_test'])
             except ValueError as e:
                 self.get_logger().fatal(str(e))
                 raise SystemExit(2)
             self.schedule = FixedSchedule(np.array(p['test_weights'], dtype=float),
-                                          int(p['test_repeats']), cfg,
+                                          int(p['final_test_repeats']), cfg,
                                           seeds.shuffle_rng(seed, self.rid))
             self.learner = None
         else:
@@ -158,13 +130,13 @@ class RobotNode(Node):
         self.create_timer(REJECTIONS_WRITE_PERIOD, self.rejections.maybe_write,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))   # wall time
         self.get_logger().info(
-            f'robot {self.rid}: mode={p["mode"]} particles={self.assignment[self.rid]} '
+            f'robot {self.rid}: task={p["task"]} particles={self.assignment[self.rid]} '
             f'neighbourhood={p["neighborhood"]} iteration={getattr(self.learner, "iteration", 0)}')
 
     # --- set-up ---------------------------------------------------------------
     def _make_agent(self, cfg):
         p = self.p
-        params = PsoParams(swarm_size=int(p['swarm_size']))
+        params = PsoParams(swarm_size=int(p['particles']))
         agent = Agent(RobotLearner(self.rid, self.assignment[self.rid], params, p['neighborhood'],
                                    float(p['radius']), seeds.learner_rng(p['seed'], self.rid)),
                       cfg, seeds.shuffle_rng(p['seed'], self.rid))
@@ -269,7 +241,7 @@ class RobotNode(Node):
         seg, lr = st.segments[0], self.learner
         if seg.kind == 'shuffle' and seg.exchange and lr.phase == 'move' and \
                 lr.iteration < self.cfg.iterations:
-            for pid in range(int(self.p['swarm_size'])):
+            for pid in range(int(self.p['particles'])):
                 if pid not in lr.particles:
                     kb = lr.known_bests.get(pid)
                     if kb is None or kb.iteration < lr.iteration:
@@ -303,7 +275,7 @@ class RobotNode(Node):
         # signing.py): garbage costs no signature verification
         bad = validation.check_particle_best(
             msg.robot_id, msg.particle_id, msg.iteration, msg.position, msg.performance,
-            msg.evaluations, self.owner_of, self.learner.iteration, int(self.p['swarm_size']),
+            msg.evaluations, self.owner_of, self.learner.iteration, int(self.p['particles']),
             int(self.p['robots'])) or self.verifier.check(msg)
         if bad:
             return self._reject(bad)
@@ -396,7 +368,7 @@ class RobotNode(Node):
             m.header.stamp = stamp
             self.eval_pub.publish(self._signed(m))
             if self.csv is not None:
-                self.csv.write([self.rid, self.p['mode'], d['iteration'], d['particle_id'],
+                self.csv.write([self.rid, self.p['task'], d['iteration'], d['particle_id'],
                                 d['kind'], repr(float(d['score']))])
         elif ev.kind == 'moved':
             self.neighbours = sorted({n for ids in ev.data['neighbourhoods'].values() for n in ids})

@@ -24,19 +24,18 @@ import math
 import numpy as np
 from dpso_common import diagnostics, seeds
 from dpso_common.background import BackgroundWriter
-from dpso_common.khepera import BODY_RADIUS
-from dpso_common.params import float_descriptor as _fdesc
+from dpso_common.params import declare
 from dpso_common.rejections import RejectionLog
 from dpso_common.spin import run_node
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 
 from dpso_interfaces.msg import RelativePositions, TruePoses
 
 
 from .model import RelPosConfig, measure
+from .spec import SPEC
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # true poses: a deep history, so that an emulator that falls behind the lockstep for a moment
@@ -73,31 +72,15 @@ class RelPosEmulator(Node):
 
     def __init__(self):
         super().__init__('relpos_emulator')
-        p = self.declare_parameter
-        self.n = p('robots', 10, ParameterDescriptor(
-            description='robots served: robot_0 .. robot_<n-1>',
-            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)])).value
-        seed = p('seed', 0, ParameterDescriptor(
-            description='seed of the measurement noise generator')).value
-        max_range = p('max_range', 5.0, _fdesc('detection limit [m]', 0.0, 1000.0)).value
-        range_noise = p('range_noise', 0.10, _fdesc(
-            'std dev of the range error as a fraction of the range', 0.0, 10.0)).value
-        bearing_deg = p('bearing_noise_deg', 3.0, _fdesc(
-            'std dev of the bearing error [deg]', 0.0, 180.0)).value
-        occlusion = p('occlusion', True, ParameterDescriptor(
-            description='third robots block the line of sight')).value
-        self.rate = p('rate', 15.0, _fdesc('measurement rounds per second of sim time',
-                                           0.001, 1000.0)).value
-        body_radius = p('body_radius', BODY_RADIUS, _fdesc('body radius used for occlusion [m]',
-                                                    0.0, 10.0)).value
-        rej_file = p('rejections_file', '', ParameterDescriptor(
-            description='JSON file of rejected true_poses counts per reason ("" = none)')).value
-        self.rejections = RejectionLog(rej_file or None, writer=BackgroundWriter(),
+        p = declare(self, SPEC)
+        self.n, self.rate = p['robots'], p['relpos_rate']
+        self.rejections = RejectionLog(p['rejections_file'] or None, writer=BackgroundWriter(),
                                        node='relpos_emulator')
-        self.cfg = RelPosConfig(max_range=max_range, range_noise=range_noise,
-                                bearing_noise=math.radians(bearing_deg), occlusion=occlusion,
-                                body_radius=body_radius)
-        self.rng = seeds.relpos_rng(seed)
+        self.cfg = RelPosConfig(max_range=p['relpos_max_range'],
+                                range_noise=p['relpos_range_noise'],
+                                bearing_noise=math.radians(p['relpos_bearing_noise_deg']),
+                                occlusion=p['occlusion'], body_radius=p['body_radius'])
+        self.rng = seeds.relpos_rng(p['seed'])
         self.period_ns = 1e9 / self.rate
         self.last_round = None          # index k of the last round measured (due at k / rate)
         self.last_stamp_ns = None
