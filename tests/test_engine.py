@@ -26,16 +26,16 @@ def _strip(r):
 
 @pytest.fixture(scope='module')
 def tiny_b():
-    return run_learning(RunConfig(neighbourhood='model_b', radius=1.2, seed=5, **TINY))
+    return run_learning(RunConfig(neighborhood='model_b', radius=1.2, seed=5, **TINY))
 
 
 def test_same_seed_identical_result(tiny_b):
-    again = run_learning(RunConfig(neighbourhood='model_b', radius=1.2, seed=5, **TINY))
+    again = run_learning(RunConfig(neighborhood='model_b', radius=1.2, seed=5, **TINY))
     assert _strip(again) == _strip(tiny_b)
 
 
 def test_different_seeds_differ(tiny_b):
-    other = run_learning(RunConfig(neighbourhood='model_b', radius=1.2, seed=6, **TINY))
+    other = run_learning(RunConfig(neighborhood='model_b', radius=1.2, seed=6, **TINY))
     assert other['final']['best_weights'] != tiny_b['final']['best_weights']
     assert [e['performance'] for e in other['evaluations']] != \
         [e['performance'] for e in tiny_b['evaluations']]
@@ -155,9 +155,9 @@ def test_lazy_relpos_equals_measuring_every_round():
 
 def test_config_checks():
     with pytest.raises(ValueError):
-        RunConfig(robots=5, neighbourhood='model_a')
+        RunConfig(robots=5, neighborhood='model_a')
     with pytest.raises(ValueError):
-        RunConfig(neighbourhood='gbest')
+        RunConfig(neighborhood='gbest')
 
 
 def test_stepper_commands_and_segment_ends():

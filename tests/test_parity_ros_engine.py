@@ -68,7 +68,7 @@ def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood):
     every robot the engine's evaluations, score for score: the same moves, so the same
     neighbourhoods (Model B: the ranges of the same 15 Hz round) and the same bests."""
     robots, iters = 4, 2
-    cfg = RunConfig(robots=robots, swarm_size=robots, neighbourhood=neighborhood, radius=1.2,
+    cfg = RunConfig(robots=robots, particles=robots, neighborhood=neighborhood, radius=1.2,
                     iterations=iters, eval_seconds=2.0, shuffle_seconds=1.0, final=False,
                     seed=SEED)
     ref = run_learning(cfg)['evaluations']

@@ -20,7 +20,7 @@ def main(argv=None):
         wr = world_rate(1, n, seconds=2.0)
         print(f'robots {n}: world only {1e6 / wr:.0f} us/step ({wr * dt:.0f} x)')
         for nb in ('lbest', 'model_b'):
-            cfg = RunConfig(robots=n, swarm_size=n, neighbourhood=nb, radius=1.2,
+            cfg = RunConfig(robots=n, particles=n, neighborhood=nb, radius=1.2,
                             iterations=a.iterations, eval_seconds=a.eval_seconds, final=False)
             t0 = time.perf_counter()
             r = run_batch([cfg])[0]

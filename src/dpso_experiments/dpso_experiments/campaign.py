@@ -23,20 +23,20 @@ PAPER_TABLE2 = {0.3: 0.3, 0.8: 1.8, 1.0: 2.3, 1.2: 3.1, 3.3: 8.9, 5.0: 9.0}
 def _conditions():
     c = {}
     for t in (1, 2, 5, 10):
-        c[f'sim_team{t}_lbest'] = dict(robots=t, neighbourhood='lbest')
-    c['sim_model_a'] = dict(neighbourhood='model_a')
+        c[f'sim_team{t}_lbest'] = dict(robots=t, neighborhood='lbest')
+    c['sim_model_a'] = dict(neighborhood='model_a')
     for r in RANGES:
-        c[f'sim_model_b_r{r}'] = dict(neighbourhood='model_b', radius=r)
+        c[f'sim_model_b_r{r}'] = dict(neighborhood='model_b', radius=r)
     # the real-robot stand-in (Sec. 6): 3 s random wheel speeds instead of repositioning, the
     # board's 10 % range noise and occlusion, the calibrated Khepera III IR response, a 5 mm
     # foam bumper ring, robots started within 2 s of each other
     real = dict(shuffle='random_walk', occlusion=True, relpos_range_noise=0.1,
                 relpos_bearing_noise_deg=3.0, ir_model='khepera3', bumper_radius=0.065,
                 sync_spread=2.0)
-    c['real_lbest'] = dict(neighbourhood='lbest', **real)
-    c['real_model_a'] = dict(neighbourhood='model_a', **real)
+    c['real_lbest'] = dict(neighborhood='lbest', **real)
+    c['real_model_a'] = dict(neighborhood='model_a', **real)
     for r in REAL_RANGES:
-        c[f'real_model_b_r{r}'] = dict(neighbourhood='model_b', radius=r, **real)
+        c[f'real_model_b_r{r}'] = dict(neighborhood='model_b', radius=r, **real)
     return c
 
 
@@ -129,8 +129,15 @@ def _raise_interrupt(*_):
     raise KeyboardInterrupt
 
 
+# the engine's names for two keys of runs archived before RunConfig took the spec's names
+LEGACY_KEYS = {'swarm_size': 'particles', 'neighbourhood': 'neighborhood'}
+
+
 def _same(run, cfg):
-    return isinstance(run, dict) and run.get('config') == json.loads(json.dumps(asdict(cfg)))
+    if not isinstance(run, dict) or not isinstance(run.get('config'), dict):
+        return False
+    stored = {LEGACY_KEYS.get(k, k): v for k, v in run['config'].items()}
+    return stored == json.loads(json.dumps(asdict(cfg)))
 
 
 def ensure_runs(conditions, opts, out, jobs, log=print, run=True, done=None, cluster=None):

@@ -60,12 +60,11 @@ NEIGHBOUR_RADII = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)   # Table 2: true counts record
 DT_NS = round(CONTROL_DT * 1e9)                     # control step [ns] (paper: 64 ms)
 
 
-# Each field's Param (dpso_common.config): its default, type and range are the nodes' and
-# scripts/run's. Two fields keep the engine's names for particles and neighborhood:
-# swarm_size and neighbourhood key the archived runs (docs/report/archive, campaign resume).
-_P = dict(robots=ROBOTS, swarm_size=robot_spec.PARTICLES, iterations=robot_spec.ITERATIONS,
+# Each field's Param (dpso_common.config): its name, default, type and range are the nodes'
+# and scripts/run's.
+_P = dict(robots=ROBOTS, particles=robot_spec.PARTICLES, iterations=robot_spec.ITERATIONS,
           eval_seconds=robot_spec.EVAL_SECONDS, shuffle_seconds=robot_spec.SHUFFLE_SECONDS,
-          shuffle=robot_spec.SHUFFLE, neighbourhood=robot_spec.NEIGHBORHOOD,
+          shuffle=robot_spec.SHUFFLE, neighborhood=robot_spec.NEIGHBORHOOD,
           radius=robot_spec.RADIUS, occlusion=OCCLUSION,
           relpos_range_noise=relpos_spec.RELPOS_RANGE_NOISE,
           relpos_bearing_noise_deg=relpos_spec.RELPOS_BEARING_NOISE_DEG,
@@ -77,12 +76,12 @@ _P = dict(robots=ROBOTS, swarm_size=robot_spec.PARTICLES, iterations=robot_spec.
 @dataclass
 class RunConfig:
     robots: int = _P['robots'].default
-    swarm_size: int = _P['swarm_size'].default
+    particles: int = _P['particles'].default
     iterations: int = _P['iterations'].default
     eval_seconds: float = _P['eval_seconds'].default
     shuffle_seconds: float = _P['shuffle_seconds'].default
     shuffle: str = _P['shuffle'].default
-    neighbourhood: str = _P['neighbourhood'].default
+    neighborhood: str = _P['neighborhood'].default
     radius: float = _P['radius'].default
     occlusion: bool = _P['occlusion'].default
     relpos_range_noise: float = _P['relpos_range_noise'].default
@@ -101,7 +100,7 @@ class RunConfig:
         """Every field checked against its Param (ConfigError, a ValueError)."""
         for name, p in _P.items():
             setattr(self, name, p.coerce(getattr(self, name)))
-        check_team(self.robots, self.swarm_size, self.neighbourhood)
+        check_team(self.robots, self.particles, self.neighborhood)
 
     def world_config(self, robots=None):
         return WorldConfig(n_robots=self.robots if robots is None else robots,
@@ -196,10 +195,10 @@ def make_agents(cfg):
                        shuffle_seconds=cfg.shuffle_seconds, shuffle=cfg.shuffle,
                        final_repeats=cfg.final_select_repeats if cfg.final else 0,
                        max_speed=MAX_WHEEL_SPEED)
-    params = PsoParams(swarm_size=cfg.swarm_size)
+    params = PsoParams(swarm_size=cfg.particles)
     agents = []
-    for r, pids in enumerate(assign_particles(cfg.robots, cfg.swarm_size)):
-        learner = RobotLearner(r, pids, params, cfg.neighbourhood, cfg.radius,
+    for r, pids in enumerate(assign_particles(cfg.robots, cfg.particles)):
+        learner = RobotLearner(r, pids, params, cfg.neighborhood, cfg.radius,
                                seeds.learner_rng(cfg.seed, r))
         agents.append(Agent(learner, acfg, seeds.shuffle_rng(cfg.seed, r)))
     return agents
