@@ -43,7 +43,7 @@ def _cli_error(capsys, argv):
     (['--eval-seconds', 'fast'], '--eval-seconds: expected a number'),
     (['--eval-seconds', 'inf'], '--eval-seconds: must be finite'),
     (['--particles', '2.5'], '--particles: expected an integer'),
-    (['--neighborhood', 'gbest'], "--neighborhood: 'gbest' is not one of lbest"),
+    (['--neighborhood', 'gbest'], "--neighborhood: 'gbest' is not one of 'lbest', 'model_a'"),
     (['--shuffle-seconds', '0'], '--shuffle-seconds: 0.0 is out of range'),
     (['--no-such-flag'], 'unrecognized arguments: --no-such-flag'),
 ])
@@ -204,7 +204,7 @@ def _node_exit(processes, module, *params):
     ('dpso_robot.robot_node', ['eval_seconds:=abc'], 'eval_seconds: expected a number'),
     ('dpso_robot.robot_node', ['robots:=3'], 'must be a multiple of robots (3)'),
     ('arena_sim.sim_node', ['robots:=0'], 'robots: 0 is out of range'),
-    ('arena_sim.sim_node', ['mode:=fast'], "mode: 'fast' is not one of lockstep, realtime"),
+    ('arena_sim.sim_node', ['mode:=fast'], "mode: 'fast' is not one of 'lockstep', 'realtime'"),
     ('relpos_emulator.relpos_node', ['relpos_rate:=0.0'], 'relpos_rate: 0.0 is out of range'),
 ])
 def test_a_bad_node_parameter_is_one_fatal_line_and_exit_2(processes, module, params, says):
@@ -254,3 +254,15 @@ def test_node_parameters_coerce_integers_and_refuse_live_changes(ros_env, monkey
                     n.close()
                 n.destroy_node()
         rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize('package, node', [('arena_sim', 'arena_sim'),
+                                           ('relpos_emulator', 'relpos_emulator')])
+def test_the_packaged_params_files_are_the_specs_defaults(package, node):
+    """config/<node>.yaml: only declared names, each value of its type and the spec's own
+    default (occlusion off, like everywhere else)."""
+    import yaml
+    with open(os.path.join(ROOT, 'src', package, 'config', f'{node}.yaml')) as f:
+        values = yaml.safe_load(f)[node]['ros__parameters']
+    spec = NODES[node]
+    assert spec.coerce(values, source=f'{node}.yaml') == {k: spec[k].default for k in values}

@@ -1,4 +1,5 @@
-# Parameters of the arena simulator node (ROS 2 params file; pass with --ros-args --params-file).
+# Parameters of the arena simulator node (ROS 2 params file; pass with --ros-args --params-file);
+# every one, its range and description: arena_sim/spec.py (the defaults below are its defaults).
 arena_sim:
   ros__parameters:
     robots: 10              # namespaces robot_0 .. robot_9

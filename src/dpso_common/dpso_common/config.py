@@ -49,12 +49,13 @@ class Param:
     def limits(self):
         """The range or the choices, as text ('' when unconstrained)."""
         if self.choices:
-            return 'one of ' + ', '.join(map(str, self.choices))
+            return 'one of ' + ', '.join(map(repr, self.choices))
+        num = str if self.type is int else '{:g}'.format
         if self.lo is not None and self.hi is not None:
-            return f'{self.lo:g} .. {self.hi:g}'
+            return f'{num(self.lo)} .. {num(self.hi)}'
         if self.lo is not None:
-            return f'>= {self.lo:g}'
-        return f'<= {self.hi:g}' if self.hi is not None else ''
+            return f'>= {num(self.lo)}'
+        return f'<= {num(self.hi)}' if self.hi is not None else ''
 
     def describe(self):
         """Help text with unit, limits and default: argparse help and descriptions."""
@@ -161,7 +162,7 @@ class Spec:
 ROBOTS = Param('robots', int, 10, 'robots in the team (namespaces robot_0 .. robot_<n-1>)',
                lo=1, hi=100)
 SEED = Param('seed', int, 0, 'run seed; every random stream derives from it (seeds.py)',
-             lo=0, hi=2**63 - 1)
+             lo=0, hi=2**32 - 1)
 FINAL_TEST = Param('final_test', str, '', "the final protocol's test whose streams to use "
                    "('alone' or 'team', seeds.final_test_seed); '' = the run seed's own",
                    choices=('',) + tuple(sorted(seeds.FINAL_TESTS)))
