@@ -14,12 +14,12 @@ import pytest
 from arena_sim.spec import SPEC as SIM
 from dpso_common.config import ConfigError, Param
 from dpso_experiments import run
-from dpso_experiments.spec import LAUNCH, SPEC as RUN
+from dpso_experiments.spec import LAUNCH, RECORDER, SPEC as RUN
 from dpso_robot.spec import SPEC as ROBOT
 from relpos_emulator.spec import SPEC as RELPOS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-NODES = {'robot': ROBOT, 'arena_sim': SIM, 'relpos_emulator': RELPOS}
+NODES = {'robot': ROBOT, 'arena_sim': SIM, 'relpos_emulator': RELPOS, 'recorder': RECORDER}
 # scripts/run's own defaults for two node parameters (spec.py says why)
 RUN_DEFAULTS = {'iterations': 10, 'clock_every': 16}
 
@@ -206,6 +206,7 @@ def _node_exit(processes, module, *params):
     ('arena_sim.sim_node', ['robots:=0'], 'robots: 0 is out of range'),
     ('arena_sim.sim_node', ['mode:=fast'], "mode: 'fast' is not one of 'lockstep', 'realtime'"),
     ('relpos_emulator.relpos_node', ['relpos_rate:=0.0'], 'relpos_rate: 0.0 is out of range'),
+    ('dpso_experiments.recorder', ['compression:=gzip'], "compression: 'gzip' is not one of"),
 ])
 def test_a_bad_node_parameter_is_one_fatal_line_and_exit_2(processes, module, params, says):
     code, out = _node_exit(processes, module, *params)

@@ -26,12 +26,14 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, ParticleBest,
                                  RelativePositions, TruePoses)
 from dpso_common import qos
+from dpso_common.params import declare
 from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from .bag import BagWriter, qos_dict
+from .spec import RECORDER
 
 DEPTH = 2000       # subscription queues: a burst must not overflow before the loop drains it
 BATCH = 0.05       # [s] of wall time between drains
@@ -88,10 +90,9 @@ def _offered(node, topic, fallback):
 class Recorder(Node):
     def __init__(self):
         super().__init__('dpso_recorder')
-        robots = self.declare_parameter('robots', 10).value
-        path = self.declare_parameter('bag', '').value or time.strftime(
-            'rosbag2_%Y_%m_%d-%H_%M_%S')
-        compression = self.declare_parameter('compression', 'zstd').value
+        p = declare(self, RECORDER)
+        robots, compression = p['robots'], p['compression']
+        path = p['bag'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.writer = BagWriter(path, compression=compression)
         self.subs = []
         for topic, cls, q in topics(robots):

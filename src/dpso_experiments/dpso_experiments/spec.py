@@ -46,6 +46,8 @@ def check(o):
     robot.check_team(o['robots'], o['particles'], o['neighborhood'])
 
 
+BAG = Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<time>)')
+
 # swarm.launch.py's arguments: the same Params (names, defaults, descriptions) and three of
 # its own
 LAUNCH = Spec(
@@ -54,8 +56,14 @@ LAUNCH = Spec(
     OCCLUSION,
     Param('sim', bool, True, 'start arena_sim and relpos_emulator (false: real robots, their '
           'drivers started apart)'),
-    robot.SPEC['key_dir'], robot.SPEC['run_nonce'], SPEC['record'],
-    Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<time>)'),
+    robot.SPEC['key_dir'], robot.SPEC['run_nonce'], SPEC['record'], BAG,
+)
+
+# the bag recorder's parameters (recorder.py)
+RECORDER = Spec(
+    ROBOTS, BAG,
+    Param('compression', str, 'zstd', 'MCAP chunk compression ("" = none)',
+          choices=('zstd', 'lz4', '')),
 )
 
 
