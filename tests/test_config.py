@@ -267,3 +267,50 @@ def test_the_packaged_params_files_are_the_specs_defaults(package, node):
         values = yaml.safe_load(f)[node]['ros__parameters']
     spec = NODES[node]
     assert spec.coerce(values, source=f'{node}.yaml') == {k: spec[k].default for k in values}
+
+
+def test_the_launch_file_describes_every_argument_and_passes_declared_names(monkeypatch):
+    """swarm.launch.py with stand-ins for launch / launch_ros (no wheels here; a real install
+    runs tests/test_launch_file.py): every argument has the spec's default and description,
+    and every parameter it hands a node is one that node declares."""
+    import importlib.util
+    import types
+
+    class Recorded:
+        def __init__(self, *args, **kw):
+            self.args, self.kw = args, kw
+
+    class Config(Recorded):
+        def perform(self, context):
+            return context[self.args[0]]
+    mods = {'launch': dict(LaunchDescription=Recorded),
+            'launch.actions': dict(DeclareLaunchArgument=Recorded, OpaqueFunction=Recorded),
+            'launch.substitutions': dict(LaunchConfiguration=Config),
+            'launch_ros': {}, 'launch_ros.actions': dict(Node=Recorded)}
+    for name, attrs in mods.items():
+        monkeypatch.setitem(sys.modules, name, types.SimpleNamespace(**attrs))
+    path = os.path.join(ROOT, 'src', 'dpso_experiments', 'launch', 'swarm.launch.py')
+    spec = importlib.util.spec_from_file_location('swarm_launch_stubbed', path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    ld = mod.generate_launch_description()
+    declared = {a.args[0]: a.kw for a in ld.args[0] if 'default_value' in a.kw}
+    assert list(declared) == LAUNCH.names()
+    for name, kw in declared.items():
+        assert kw['default_value'] == mod.ARGS[name]
+        assert LAUNCH[name].parse(kw['default_value']) == LAUNCH[name].default
+        assert kw['description'] == LAUNCH[name].describe()
+    context = dict(mod.ARGS, robots='3', particles='3', neighborhood='model_b', record='true')
+    nodes = mod._drivers(context) + mod._robots(context)
+    by_exe = {}
+    for n in nodes:
+        by_exe.setdefault(n.kw['executable'], []).append(n.kw['parameters'][0])
+    assert len(by_exe['robot']) == 3 and [p['robot_id'] for p in by_exe['robot']] == [0, 1, 2]
+    assert by_exe['robot'][0]['eval_seconds'] == 30.0 and by_exe['robot'][0]['particles'] == 3
+    specs = {'robot': ROBOT, 'arena_sim': SIM, 'relpos_emulator': RELPOS, 'recorder': RECORDER}
+    for exe, params in by_exe.items():
+        for p in params:
+            assert set(p) - {'use_sim_time'} <= set(specs[exe].names()), exe
+            specs[exe].coerce({k: v for k, v in p.items() if k != 'use_sim_time'})
+    with pytest.raises(ConfigError, match='robots'):
+        mod._robots(dict(context, robots='0'))

@@ -3,7 +3,10 @@ which gives each a descriptor (type, description with unit, range, choices, read
 checks every value given at start-up against the spec. A value that does not fit ends the node
 with one fatal log line and exit code 2; rclpy refuses a later `ros2 param set` of a read-only
 parameter. An integer given for a float parameter (`-p eval_seconds:=4`, a YAML `4`) is taken
-as that float: rclpy itself would refuse it as the wrong type. Node glue, shared by every node."""
+as that float: rclpy itself refuses it as the wrong type (a statically typed parameter), so
+declare() checks and converts each override (rclpy's Node._parameter_overrides: the -p and
+params-file values) before declaring it; without that table (another rclpy) rclpy's own type
+error is the fatal line. Node glue, shared by every node."""
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException

@@ -32,7 +32,8 @@ def _parser():
             ap.add_argument(p.flag, action=argparse.BooleanOptionalAction, default=None,
                             help=p.describe())
         else:
-            ap.add_argument(p.flag, metavar=p.name.upper(), help=p.describe())
+            metavar = '{' + ','.join(p.choices) + '}' if p.choices else p.name.upper()
+            ap.add_argument(p.flag, metavar=metavar, help=p.describe())
     return ap
 
 
