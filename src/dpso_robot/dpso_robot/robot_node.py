@@ -88,11 +88,7 @@ class RobotNode(Node):
                           max_speed=float(p['max_speed']))
         self.cfg = cfg
         if p['task'] == 'test':
-            try:
-                seed = seeds.final_test_seed(p['seed'], p['final_test'])
-            except ValueError as e:
-                self.get_logger().fatal(str(e))
-                raise SystemExit(2)
+            seed = seeds.final_test_seed(p['seed'], p['final_test'])   # checked by the spec
             self.schedule = FixedSchedule(np.array(p['test_weights'], dtype=float),
                                           int(p['final_test_repeats']), cfg,
                                           seeds.shuffle_rng(seed, self.rid))

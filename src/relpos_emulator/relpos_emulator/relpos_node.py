@@ -1,17 +1,18 @@
 """ROS 2 front end of the emulated relative-positioning board (``model.py`` does the maths).
 
 Subscribes ``/arena_sim/true_poses`` (dpso_interfaces/TruePoses, reliable keep last 10, as the
-simulator publishes it) and, at ``rate`` Hz of SIM time, runs one measurement round
+simulator publishes it) and, at ``relpos_rate`` Hz of SIM time, runs one measurement round
 (:func:`relpos_emulator.model.measure`) and publishes, for each robot ``i``,
 ``robot_<i>/relative_positions`` (dpso_interfaces/RelativePositions, sensor-data QoS), stamped
 with the poses' stamp, to the robots that someone subscribes to (checked every 0.5 wall s; lbest
 robots do not). Every round is measured all the same, so the noise streams do not depend on who
 listens.
 
-Timing: rounds are due at sim times ``k / rate``; the first poses message whose stamp reaches or
-passes a due time is measured (one round, even if several were due, e.g. when poses_every is large).
-So in lockstep the board runs at exactly ``rate`` Hz of sim time whatever the wall speed.  A stamp
-earlier than the last measured one (simulator restarted) restarts the schedule.
+Timing: rounds are due at sim times ``k / relpos_rate``; the first poses message whose stamp
+reaches or passes a due time is measured (one round, even if several were due, e.g. when
+poses_every is large). So in lockstep the board runs at exactly ``relpos_rate`` Hz of sim time
+whatever the wall speed. A stamp earlier than the last measured one (simulator restarted)
+restarts the schedule.
 
 Malformed poses (array lengths that differ, non-finite values, duplicate ids) are rejected with a
 throttled warning and counted; they never stop the node.
