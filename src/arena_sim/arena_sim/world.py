@@ -50,6 +50,7 @@ import pymunk.batch as batch
 from pymunk._chipmunk import lib as _cp
 
 from dpso_common.angles import wrap_angle
+from dpso_common.config import ROBOTS
 from dpso_common.khepera import (AXLE_LENGTH, BODY_RADIUS, CONTROL_DT, DS_HEADINGS_DEG, MASS,
                                  MAX_WHEEL_SPEED, WHEEL_RADIUS)
 
@@ -64,7 +65,7 @@ DRAW_BLOCK = 64                        # noise draws per refill (any value gives
 @dataclass
 class WorldConfig:
     arena_size: float = 3.0          # m, square; walls at x, y in {0, size}
-    n_robots: int = 10
+    n_robots: int = ROBOTS.default
     body_radius: float = BODY_RADIUS  # m (12 cm body, paper); the IR sensors sit on this circle
     bumper_radius: float = 0.06      # m, contact circle (foam bumper ring, Sec. 6: a little larger)
     axle_length: float = AXLE_LENGTH          # m, wheel separation

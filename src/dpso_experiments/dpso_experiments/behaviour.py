@@ -5,13 +5,15 @@ the very first of the 40 alone and 40 team tests the run was scored on."""
 import os
 
 from dpso_common import seeds
+from dpso_common.config import ROBOTS
 
 from . import trajectories as tj
 from .engine import evaluate_fixed
 
 
-def behaviour_panels(weights, seed, team_robots=10, eval_seconds=30.0, shuffle_seconds=3.0,
-                     shuffle='reposition', ir_model='linear', bumper_radius=0.06):
+def behaviour_panels(weights, seed, team_robots=ROBOTS.default, eval_seconds=30.0,
+                     shuffle_seconds=3.0, shuffle='reposition', ir_model='linear',
+                     bumper_radius=0.06):
     """Two panels (trajectories.py): the controller alone, and on team_robots robots, in the
     world the run learned in (IR model, bumper)."""
     from arena_sim.world import WorldConfig

@@ -8,6 +8,7 @@ import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
+from dpso_common.config import ROBOTS
 from dpso_common.files import write_json_atomic
 
 from .archive import load_manifest, read_archive
@@ -105,7 +106,8 @@ ROBOTS_PER_TASK = 200    # a task runs this many robots' worth of runs at once (
 
 def batch_size(condition):
     """Runs of one condition simulated together in one process (engine.run_batch)."""
-    return max(1, min(50, ROBOTS_PER_TASK // CONDITIONS[condition].get('robots', 10)))
+    robots = CONDITIONS[condition].get('robots', ROBOTS.default)
+    return max(1, min(50, ROBOTS_PER_TASK // robots))
 
 
 def _task(args):
@@ -121,7 +123,7 @@ def _task(args):
 
 def _cost(condition, opts):
     c = CONDITIONS[condition]
-    robots = c.get('robots', 10)
+    robots = c.get('robots', ROBOTS.default)
     return (10 // robots) * (1.0 + 0.1 * robots)
 
 
