@@ -127,7 +127,9 @@ def test_rate_is_15_hz_of_sim_time(processes, feeder_factory, tmp_path):
 
 
 def test_ranges_and_bearings_match_geometry(processes, feeder_factory, tmp_path):
-    start_relpos(processes, tmp_path, robots=4, seed=4)
+    # the real board's figures (the node's defaults are the simulated conditions': exact)
+    start_relpos(processes, tmp_path, robots=4, seed=4, occlusion=True, relpos_range_noise=0.1,
+                 relpos_bearing_noise_deg=3.0)
     f = feeder_factory(4)
     f.wait_connected()
     feed(f, 400, LAYOUT)
