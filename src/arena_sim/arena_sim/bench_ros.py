@@ -15,6 +15,8 @@ import subprocess
 import sys
 import time
 
+from dpso_common.config import ROBOTS
+
 
 def _child_env(domain):
     env = dict(os.environ)
@@ -48,7 +50,7 @@ def _stop(procs, grace=3.0):
             pass
 
 
-def run(seconds=20.0, robots=10, seed=0, startup_wait=60.0, domain=None, log_dir=None):
+def run(seconds=20.0, robots=ROBOTS.default, seed=0, startup_wait=60.0, domain=None, log_dir=None):
     if domain is None:
         domain = int(os.environ.get('DPSO_BENCH_DOMAIN_ID', 1 + (os.getpid() * 13 + 57) % 100))
     env = _child_env(domain)
@@ -133,7 +135,7 @@ def make_executor_for(ctx):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=20.0, help='wall s measured after startup')
-    ap.add_argument('--robots', type=int, default=10)
+    ap.add_argument('--robots', type=int, default=ROBOTS.default)
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--log-dir', default=None, help='write each child process log here')
     a = ap.parse_args(argv)

@@ -11,10 +11,12 @@ import time
 
 import numpy as np
 
+from dpso_common.config import ROBOTS
+
 from .world import World, WorldConfig
 
 
-def run(seconds: float = 5.0, seed: int = 0, n_robots: int = 10) -> dict:
+def run(seconds: float = 5.0, seed: int = 0, n_robots: int = ROBOTS.default) -> dict:
     cfg = WorldConfig(n_robots=n_robots)
     rng = np.random.default_rng(seed)
     world = World(cfg, rng)
@@ -43,7 +45,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=5.0)
     ap.add_argument('--seed', type=int, default=0)
-    ap.add_argument('--robots', type=int, default=10)
+    ap.add_argument('--robots', type=int, default=ROBOTS.default)
     a = ap.parse_args(argv)
     r = run(a.seconds, a.seed, a.robots)
     print(f"robots: {r['n_robots']}")

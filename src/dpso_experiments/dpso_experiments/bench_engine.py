@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from dpso_common.config import ROBOTS
 from .engine import RunConfig, run_batch
 
 
@@ -48,7 +49,7 @@ def main(argv=None):
     print(f'world_only_steps_per_second: {wr:.0f} arena-steps/s (10 robots, {a.batch} arenas '
           'together, same process)')
     print(f'world_only_realtime_factor: {wr * dt:.0f} x')
-    cfg = dict(robots=10, iterations=a.iterations, eval_seconds=a.eval_seconds, final=False)
+    cfg = dict(robots=ROBOTS.default, iterations=a.iterations, eval_seconds=a.eval_seconds, final=False)
     sim1, wall1, _ = timed([RunConfig(seed=a.seed, **cfg)])
     print(f'single_run_realtime_factor: {sim1 / wall1:.0f} x (one run alone)')
     sim, wall, cpu = timed([RunConfig(seed=a.seed + s, **cfg) for s in range(a.batch)])
