@@ -30,6 +30,7 @@ current readings every 0.5 s until one answers.  Commands stamped with an earlie
 and ignored (but show that a silent robot is alive again).
 ``realtime``: a wall timer steps every ``control_dt / realtime_factor`` with the latest commands; a
 robot whose last command is older than ``step_timeout`` wall seconds is treated as stopped.
+The protocol itself (who is owed, who is silent, when to step) is ``arena_sim.lockstep``.
 
 The node produces sim time, it does not use it.
 """
@@ -48,9 +49,11 @@ from dpso_common.diff_drive import twist_to_wheels, wheel_to_joint_velocity
 from dpso_common.params import declare
 from dpso_common.rejections import RejectionLog
 from dpso_common.spin import run_node
+from dpso_common.tap import TapWriter
 from rclpy.node import Node
 from rclpy.qos import (QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy,
                        qos_profile_sensor_data)
+from rclpy.serialization import serialize_message
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistStamped
@@ -61,6 +64,7 @@ from std_msgs.msg import String
 from dpso_interfaces.msg import IrProximity, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive
 
+from .lockstep import ACCEPTED, FUTURE, Lockstep
 from .pose_file import PoseFileWriter
 from .spec import SPEC
 from .world import World, WorldConfig
@@ -97,6 +101,7 @@ class ArenaSim(Node):
         arena, slip, ir_noise, dt = p['arena_size'], p['slip_noise'], p['ir_noise'], p['control_dt']
         substeps, ir_model, bumper = p['substeps'], p['ir_model'], p['bumper_radius']
         rtf, rej_file, pose_log = p['realtime_factor'], p['rejections_file'], p['pose_log']
+        tap = p['tap']
         seed = seeds.final_test_seed(p['seed'], p['final_test'])
 
         self.cfg = WorldConfig(arena_size=arena, n_robots=self.n, slip_noise=slip,
@@ -108,10 +113,6 @@ class ArenaSim(Node):
 
         n = self.n
         self.cmd = np.zeros((n, 2))                 # latest wheel command [m/s]
-        self.answered = np.zeros(n, dtype=bool)     # answered the current step (lockstep)
-        self.live = np.ones(n, dtype=bool)          # not marked silent
-        self.last_cmd_wall = np.full(n, time.monotonic())  # realtime: wall time of latest command
-        self.stale_commands = 0
         self.invalid_commands = 0
         self.pending_teleports = set()
         # non_finite_cmd_vel, future_cmd_vel (stale commands are counted apart: they are normal
@@ -119,9 +120,21 @@ class ArenaSim(Node):
         self.writer = BackgroundWriter()                    # files: off the stepping path
         self.rejections = RejectionLog(rej_file or None, writer=self.writer, node='arena_sim')
         self.pose_file = PoseFileWriter(pose_log, n, self.writer) if pose_log else None
+        self.tap = TapWriter(tap, self.writer) if tap else None
+        if self.tap is not None:
+            be, rel = ('best_effort', 'volatile', 5), ('reliable', 'volatile', 10)
+            t = self.tap.topic
+            self.tap_clock = t('/clock', 'rosgraph_msgs/msg/Clock', rel)
+            self.tap_poses = t('/arena_sim/true_poses', 'dpso_interfaces/msg/TruePoses',
+                               ('reliable', 'volatile', POSES_QOS.depth))
+            self.tap_ir = [t(f'/robot_{i}/ir_proximity', 'dpso_interfaces/msg/IrProximity', be)
+                           for i in range(n)]
+            self.tap_js = [t(f'/robot_{i}/joint_states', 'sensor_msgs/msg/JointState', be)
+                           for i in range(n)]
+            self.tap_cmd = [t(f'/robot_{i}/cmd_vel', 'geometry_msgs/msg/TwistStamped', rel)
+                            for i in range(n)]
         if self.rejections.load_error:
             self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
-        self.started = False
         self.done = False
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'arena_sim', 'arena_sim', self.rejections.counts, self.rejections.write_errors,
@@ -141,9 +154,11 @@ class ArenaSim(Node):
             self.create_subscription(String, '/dpso_recorder/matched', self.on_recorder_matched,
                                      QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
                                                 durability=QoSDurabilityPolicy.TRANSIENT_LOCAL))
-            self.recorder_needs = {'/clock', '/arena_sim/true_poses'} | {
-                f'/robot_{i}/{t}' for i in range(n)
-                for t in ('ir_proximity', 'joint_states', 'cmd_vel')}
+            # with a tap the recorder takes only the robots' own topics (statuses: volatile)
+            self.recorder_needs = {f'/robot_{i}/learning_status' for i in range(n)} if \
+                self.tap is not None else {'/clock', '/arena_sim/true_poses'} | {
+                    f'/robot_{i}/{t}' for i in range(n)
+                    for t in ('ir_proximity', 'joint_states', 'cmd_vel')}
         self.clock_pub = self.create_publisher(Clock, '/clock', RELIABLE_10)
         self.poses_pub = self.create_publisher(TruePoses, '/arena_sim/true_poses', POSES_QOS)
         self.create_service(RandomizePose, '/arena_sim/randomize_pose', self.on_randomize)
@@ -158,21 +173,20 @@ class ArenaSim(Node):
             self.js_msgs[i].header.frame_id = f'robot_{i}/base_link'
             self.js_msgs[i].name = list(WHEEL_JOINTS)
 
-        self.wall0 = time.monotonic()
-        self.log_wall, self.log_step = self.wall0, 0
+        self.log_wall, self.log_step = time.monotonic(), 0
         self.js_listened = [True] * n   # joint_states subscribed (refresh_listeners)
         self.sense()            # step 0's readings, computed once (re-publishing sends the same)
         self.publish_step(force=True)
         self.create_timer(REPUBLISH_PERIOD, self.refresh_listeners)
-        self.step_wall = time.monotonic()
-        self.last_republish = self.step_wall
+        self.lock = Lockstep(n, self.step_timeout, self.startup_timeout, time.monotonic(),
+                             STARTUP_REPUBLISH, REPUBLISH_PERIOD,
+                             started=self.mode == 'realtime')
 
         if self.mode == 'lockstep':
             self.get_logger().info(f'lockstep, {n} robots, seed {seed}: waiting for every robot '
                                    f'to answer step 0 (at most {self.startup_timeout:g} s)')
             self.create_timer(WATCHDOG_PERIOD, self.on_watchdog)
         else:
-            self.started = True
             self.get_logger().info(f'realtime x{rtf:g}, {n} robots, seed {seed}')
             self.create_timer(dt / rtf, self.on_realtime_tick)
 
@@ -192,14 +206,20 @@ class ArenaSim(Node):
         """Last writes on shutdown."""
         if self.pose_file is not None:
             self.pose_file.flush()
+        if self.tap is not None:
+            self.tap.flush()
         self.rejections.close()
         self.writer.close()
 
     def publish_step(self, force=False):
         k = self.world.step_count
         stamp = self.stamp
+        tap = self.tap
         if force or k % self.clock_every == 0:
-            self.clock_pub.publish(Clock(clock=stamp))
+            c = Clock(clock=stamp)
+            self.clock_pub.publish(c)
+            if tap is not None:
+                tap.write(self.tap_clock, time.time_ns(), serialize_message(c))
         if force or k % self.poses_every == 0:
             m = TruePoses()
             m.header.stamp = stamp
@@ -212,41 +232,53 @@ class ArenaSim(Node):
             m.theta = array.array('d', self.poses[:, 2].tobytes())
             m.active = [bool(a) for a in self.active]
             self.poses_pub.publish(m)
+            if tap is not None:
+                tap.write(self.tap_poses, time.time_ns(), serialize_message(m))
         joint = wheel_to_joint_velocity(self.wheels, self.cfg.wheel_radius)
         prox = self.readings.astype(np.float32)
         for i in range(self.n):
-            if force or self.js_listened[i]:
+            if force or self.js_listened[i] or tap is not None:
                 js = self.js_msgs[i]
                 js.header.stamp = stamp
                 js.velocity = array.array('d', joint[i].tobytes())
-                self.js_pubs[i].publish(js)
+                if force or self.js_listened[i]:
+                    self.js_pubs[i].publish(js)
+                if tap is not None:          # the encoders' record, listened to or not
+                    tap.write(self.tap_js[i], time.time_ns(), serialize_message(js))
             ir = self.ir_msgs[i]
             ir.header.stamp = stamp
             ir.proximity = array.array('f', prox[i].tobytes())
             self.ir_pubs[i].publish(ir)
+            if tap is not None:
+                tap.write(self.tap_ir[i], time.time_ns(), serialize_message(ir))
 
     def refresh_listeners(self):
         self.js_listened = [p.get_subscription_count() > 0 for p in self.js_pubs]
 
     def republish_readings(self, which=None):
         stamp = self.stamp
+        tap = self.tap
         for i in (range(self.n) if which is None else which):
             self.ir_msgs[i].header.stamp = stamp
             self.ir_pubs[i].publish(self.ir_msgs[i])
-        self.clock_pub.publish(Clock(clock=stamp))
+            if tap is not None:
+                tap.write(self.tap_ir[i], time.time_ns(), serialize_message(self.ir_msgs[i]))
+        c = Clock(clock=stamp)
+        self.clock_pub.publish(c)
+        if tap is not None:
+            tap.write(self.tap_clock, time.time_ns(), serialize_message(c))
 
     def advance(self):
         if self.done:
             return
         cmd = self.cmd.copy()
-        cmd[~self.live] = 0.0
+        cmd[~self.lock.live] = 0.0        # silent robots are treated as stopped
         self.apply_teleports()
         self.world.step(cmd)
         self.sense()
-        self.answered[:] = False
         self.publish_step()
         now = time.monotonic()
-        self.step_wall = now
+        self.lock.stepped(self.stamp_ns, now)
         k = self.world.step_count
         if k - self.log_step >= self.log_every:
             rtf = (k - self.log_step) * self.cfg.control_dt / max(now - self.log_wall, 1e-9)
@@ -259,20 +291,14 @@ class ArenaSim(Node):
             rclpy.try_shutdown(context=self.context)
 
     # ------------------------------------------------------------------ lockstep
-    def waiting_for(self) -> np.ndarray:
-        return self.active & self.live & ~self.answered
-
     def try_advance(self):
         """Step as long as nobody active and live is still owed an answer (lockstep)."""
-        if not self.started or self.done:
-            return
-        if not np.any(self.active & self.live):
-            return                                 # nobody to drive the world: pause
-        if not np.any(self.waiting_for()):
+        if not self.done and self.lock.may_step(self.active):
             self.advance()
 
     def on_cmd(self, i, msg: TwistStamped):
-        ns = time_to_ns(msg.header.stamp)
+        if self.tap is not None:             # every command received, as a recorder hears it
+            self.tap.write(self.tap_cmd[i], time.time_ns(), serialize_message(msg))
         v = (msg.twist.linear.x, msg.twist.angular.z)
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
             self.invalid_commands += 1
@@ -283,27 +309,22 @@ class ArenaSim(Node):
         now = time.monotonic()
         if self.mode == 'realtime':
             self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
-            self.last_cmd_wall[i] = now
-            if not self.live[i]:
-                self.live[i] = True
+            if self.lock.realtime_command(i, now):
                 self.get_logger().info(f'robot_{i} commands again')
             return
-        if ns == self.stamp_ns:
-            self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
-            self.answered[i] = True
-        elif ns < self.stamp_ns:
-            self.stale_commands += 1
-        else:
+        verdict, came_back = self.lock.command(i, time_to_ns(msg.header.stamp), now)
+        if verdict == FUTURE:
             self.invalid_commands += 1
             self.rejections.count('future_cmd_vel')
             self.get_logger().warning(f'robot_{i}: cmd_vel stamped in the future ignored',
                                       throttle_duration_sec=5.0)
             return
-        if not self.live[i]:
-            self.live[i] = True
+        if verdict == ACCEPTED:
+            self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
+        if came_back:
             self.get_logger().info(f'robot_{i} answers again; waiting for it again')
-        if not self.started:
-            if np.all(self.answered | ~self.active):
+        if not self.lock.started:
+            if self.lock.everyone_answered(self.active):
                 if self.recorder_ready():
                     self.start('every robot answered')
                 else:
@@ -322,9 +343,9 @@ class ArenaSim(Node):
         match can lag the recorder's)."""
         if not self.wait_for_recorder:
             return True
-        if not (self.recorder_needs <= self.recorder_matched and all(
+        if not (self.recorder_needs <= self.recorder_matched and (self.tap is not None or (all(
                 p.get_subscription_count() >= 2 for p in self.ir_pubs) and all(
-                p.get_subscription_count() >= 1 for p in self.js_pubs)):
+                p.get_subscription_count() >= 1 for p in self.js_pubs)))):
             self.recorder_since = None
             return False
         now = time.monotonic()
@@ -334,50 +355,34 @@ class ArenaSim(Node):
         return now - self.recorder_since >= REPUBLISH_PERIOD
 
     def start(self, why):
-        self.started = True
+        self.lock.started = True
         self.get_logger().info(f'starting lockstep: {why}')
         self.try_advance()
 
     def on_watchdog(self):
-        now = time.monotonic()
         self.rejections.maybe_write()
         if self.done:
             return
-        if not self.started:
-            if now - self.wall0 >= self.startup_timeout:
-                missing = np.flatnonzero(self.active & ~self.answered)
-                self.live[missing] = False
-                self.get_logger().warning(
-                    f'startup_timeout: starting without robots {missing.tolist()}')
-                self.start('startup_timeout')
-            elif now - self.last_republish >= STARTUP_REPUBLISH:
-                self.republish_readings()
-                self.last_republish = now
+        t = self.lock.tick(time.monotonic(), self.active)
+        if t.start_missing is not None:
+            self.get_logger().warning(f'startup_timeout: starting without robots {t.start_missing}')
+            self.start('startup_timeout')
             return
-        if not np.any(self.active & self.live):
-            if now - self.last_republish >= REPUBLISH_PERIOD:   # paused: remind everyone
-                self.republish_readings()
-                self.last_republish = now
-            return
-        late = self.waiting_for()
-        if np.any(late) and now - self.step_wall >= self.step_timeout:
-            self.live[late] = False
+        if t.republish:
+            self.republish_readings()
+        if t.silenced:
             self.get_logger().warning(
-                f'robots {np.flatnonzero(late).tolist()} silent for {self.step_timeout:g} s at '
-                f'sim time {self.world.time:.3f} s: treated as stopped, no longer waited for',
+                f'robots {t.silenced} silent for {self.step_timeout:g} s at sim time '
+                f'{self.world.time:.3f} s: treated as stopped, no longer waited for',
                 throttle_duration_sec=5.0)
-            self.last_republish = now
             self.try_advance()
 
     # ------------------------------------------------------------------ realtime
     def on_realtime_tick(self):
-        now = time.monotonic()
         self.rejections.maybe_write()
-        silent = (now - self.last_cmd_wall > self.step_timeout) & self.live
-        for i in np.flatnonzero(silent):
+        for i in self.lock.realtime_silenced(time.monotonic()):
             self.get_logger().warning(f'robot_{i}: no cmd_vel for {self.step_timeout:g} s; '
                                       'treated as stopped')
-        self.live[silent] = False
         self.advance()
 
     # ------------------------------------------------------------------ services
@@ -421,7 +426,7 @@ class ArenaSim(Node):
         self.poses = self.world.poses()
         res.success, res.message = True, ''
         if self.mode == 'lockstep':
-            if not self.started and np.all(self.answered | ~self.active):
+            if not self.lock.started and self.lock.everyone_answered(self.active):
                 self.start('every active robot answered')
             else:
                 self.try_advance()

@@ -42,6 +42,8 @@ SPEC = Spec(
     Param('wait_for_recorder', bool, False, 'lockstep: start stepping only once the bag '
           'recorder (dpso_experiments recorder) has matched every stream of the run'),
     REJECTIONS_FILE.but(help='JSON file of rejected cmd_vel counts per reason ("" = none)'),
+    Param('tap', str, '', 'file recording what this node publishes and receives, as CDR '
+          '(dpso_common.tap; scripts/run --record merges it into the bag; "" = none)'),
     Param('pose_log', str, '', 'file of every step\'s true poses (arena_sim.pose_file; '
           '"" = none)'),
 )

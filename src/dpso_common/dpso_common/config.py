@@ -24,7 +24,7 @@ KINDS = {int: 'an integer', float: 'a number', bool: 'true or false', str: 'a st
 @dataclass(frozen=True)
 class Param:
     name: str
-    type: type                  # int, float, bool, str or list (of floats)
+    type: type                  # int, float, bool, str or list (of `item`s)
     default: object
     help: str
     unit: str = ''              # SI unit of the value ('' for counts, names and flags)
@@ -32,9 +32,10 @@ class Param:
     hi: float = None
     choices: tuple = ()
     read_only: bool = True      # a live change makes no sense (set once, at start-up)
+    item: type = float          # a list's elements: float or str
 
     def __post_init__(self):
-        if self.type not in KINDS:
+        if self.type not in KINDS or self.item not in (float, str):
             raise TypeError(f'{self.name}: unsupported type {self.type!r}')
         self.coerce(self.default)           # a default that breaks its own spec is a bug
 
@@ -64,10 +65,12 @@ class Param:
         default = self.default if self.type is not list else f'{len(self.default)} values'
         return f'{self.help}{unit} ({lim + "; " if lim else ""}default {default!r})'
 
+    def kind(self):
+        return 'a list of strings' if self.type is list and self.item is str else KINDS[self.type]
+
     def coerce(self, value):
         """value converted to the declared type and checked; ConfigError if it does not fit."""
-        t, bad = self.type, ConfigError(f'{self.name}: expected {KINDS[self.type]}, '
-                                        f'got {value!r}')
+        t, bad = self.type, ConfigError(f'{self.name}: expected {self.kind()}, got {value!r}')
         if t is float:
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise bad
@@ -82,6 +85,10 @@ class Param:
             if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple,
                                                                          array.array)):
                 raise bad
+            if self.item is str:
+                if not all(isinstance(x, str) for x in value):
+                    raise bad
+                return list(value)
             if not all(isinstance(x, numbers.Real) and not isinstance(x, bool) for x in value):
                 raise bad
             value = [float(x) for x in value]
@@ -106,12 +113,11 @@ class Param:
             elif self.type is bool:
                 value = {'true': True, 'false': False}[text.strip().lower()]
             elif self.type is list:
-                value = [float(x) for x in text.strip('[] ').split(',') if x.strip()]
+                value = [self.item(x.strip()) for x in text.strip('[] ').split(',') if x.strip()]
             else:
                 value = text
         except (ValueError, KeyError):
-            raise ConfigError(f'{self.name}: expected {KINDS[self.type]}, got {text!r}') \
-                from None
+            raise ConfigError(f'{self.name}: expected {self.kind()}, got {text!r}') from None
         return self.coerce(value)
 
 

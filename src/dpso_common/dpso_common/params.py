@@ -21,7 +21,9 @@ RANGE_ENDS = 1e300                 # a float range bounded on one side only: the
 
 
 def descriptor(param):
-    d = ParameterDescriptor(name=param.name, type=ROS_TYPE[param.type],
+    ros_type = (ParameterType.PARAMETER_STRING_ARRAY if param.type is list and param.item is str
+                else ROS_TYPE[param.type])
+    d = ParameterDescriptor(name=param.name, type=ros_type,
                             description=param.describe(), read_only=param.read_only)
     if param.choices:
         d.additional_constraints = param.limits()

@@ -34,6 +34,12 @@ def _conditions():
     real = dict(shuffle='random_walk', occlusion=True, relpos_range_noise=0.1,
                 relpos_bearing_noise_deg=3.0, ir_model='khepera3', bumper_radius=0.065,
                 sync_spread=2.0)
+    # beyond the paper (Sec. 7): what the shuffle between evaluations is for. The same simulated
+    # world and noise as sim_team10_lbest (random repositioning), learning with 3 s of random
+    # wheel speeds, or with no shuffle at all (the robots stand still for the window); the
+    # final tests of all three reposition between evaluations, so they measure alike
+    c['sim_shuffle_random_walk'] = dict(shuffle='random_walk', test_shuffle='reposition')
+    c['sim_shuffle_none'] = dict(shuffle='none', test_shuffle='reposition')
     c['real_lbest'] = dict(neighborhood='lbest', **real)
     c['real_model_a'] = dict(neighborhood='model_a', **real)
     for r in REAL_RANGES:
@@ -50,9 +56,10 @@ EXPERIMENTS = {
     'diversity': [f'sim_model_b_r{r}' for r in CURVE_RANGES],
     'neighbours': [f'sim_model_b_r{r}' for r in RANGES],
     'real-robot': ['real_lbest', 'real_model_a'] + [f'real_model_b_r{r}' for r in REAL_RANGES],
+    'shuffle': ['sim_team10_lbest', 'sim_shuffle_random_walk', 'sim_shuffle_none'],
 }
 ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 'neighbours',
-         'real-robot']
+         'real-robot', 'shuffle']
 EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
 
 def is_real(condition):
@@ -136,10 +143,15 @@ LEGACY_KEYS = {'swarm_size': 'particles', 'neighbourhood': 'neighborhood'}
 
 
 def _same(run, cfg):
+    """run was made with cfg. A field added to RunConfig after the run was made counts as equal
+    when cfg has it at its default (the default is what the code did before the field)."""
     if not isinstance(run, dict) or not isinstance(run.get('config'), dict):
         return False
-    stored = {LEGACY_KEYS.get(k, k): v for k, v in run['config'].items()}
-    return stored == json.loads(json.dumps(asdict(cfg)))
+    want = json.loads(json.dumps(asdict(cfg)))
+    have = {LEGACY_KEYS.get(k, k): v for k, v in run['config'].items()}
+    defaults = json.loads(json.dumps(asdict(type(cfg)())))
+    return all(have[k] == v if k in have else v == defaults[k] for k, v in want.items()) and \
+        set(have) <= set(want)
 
 
 def ensure_runs(conditions, opts, out, jobs, log=print, run=True, done=None, cluster=None):

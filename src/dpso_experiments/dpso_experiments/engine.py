@@ -53,7 +53,7 @@ from relpos_emulator.model import RelPosConfig, exact, measure
 from dpso_robot import relpos_rounds as rounds
 
 from . import protocol
-from .spec import SYNC_SPREAD
+from .spec import SYNC_SPREAD, TEST_SHUFFLE
 
 RELPOS_HZ = RELPOS_RATE.default
 NEIGHBOUR_RADII = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)   # Table 2: true counts recorded for each
@@ -64,7 +64,8 @@ DT_NS = round(CONTROL_DT * 1e9)                     # control step [ns] (paper: 
 # and scripts/run's.
 _P = dict(robots=ROBOTS, particles=robot_spec.PARTICLES, iterations=robot_spec.ITERATIONS,
           eval_seconds=robot_spec.EVAL_SECONDS, shuffle_seconds=robot_spec.SHUFFLE_SECONDS,
-          shuffle=robot_spec.SHUFFLE, neighborhood=robot_spec.NEIGHBORHOOD,
+          shuffle=robot_spec.SHUFFLE, test_shuffle=TEST_SHUFFLE,
+          neighborhood=robot_spec.NEIGHBORHOOD,
           radius=robot_spec.RADIUS, occlusion=OCCLUSION,
           relpos_range_noise=relpos_spec.RELPOS_RANGE_NOISE,
           relpos_bearing_noise_deg=relpos_spec.RELPOS_BEARING_NOISE_DEG,
@@ -81,6 +82,7 @@ class RunConfig:
     eval_seconds: float = _P['eval_seconds'].default
     shuffle_seconds: float = _P['shuffle_seconds'].default
     shuffle: str = _P['shuffle'].default
+    test_shuffle: str = _P['test_shuffle'].default
     neighborhood: str = _P['neighborhood'].default
     radius: float = _P['radius'].default
     occlusion: bool = _P['occlusion'].default
@@ -362,7 +364,7 @@ def run_batch(cfgs, progress=None):
             weights.append(owner.learner.particles[pid].best_position.copy())
             best.append(pid)
         common = dict(repeats=c0.final_test_repeats, eval_seconds=c0.eval_seconds,
-                      shuffle_seconds=c0.shuffle_seconds, shuffle=c0.shuffle)
+                      shuffle_seconds=c0.shuffle_seconds, shuffle=c0.test_shuffle or c0.shuffle)
         fc = [c for c in cfgs if c.final]
         alone = evaluate_fixed_batch(weights, [seeds.final_test_seed(c.seed, 'alone') for c in fc], 1,
                                      world_config=c0.world_config(1), **common)

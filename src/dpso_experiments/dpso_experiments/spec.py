@@ -11,6 +11,9 @@ SYNC_SPREAD = Param('sync_spread', float, 0.0, 'robots start within this many s 
                     "(seeds.start_offsets; the engine's real-robot stand-in: 2)", 's',
                     lo=0.0, hi=3600.0)
 
+TEST_SHUFFLE = Param('test_shuffle', str, '', "the engine's final tests' shuffle ('' = "
+                     "shuffle's)", choices=('',) + robot.SHUFFLE.choices)
+
 SPEC = Spec(
     ROBOTS.but(help='team size (the paper: 1, 2, 5 or 10)'),
     robot.PARTICLES,
@@ -64,6 +67,8 @@ RECORDER = Spec(
     ROBOTS, BAG,
     Param('compression', str, 'zstd', 'MCAP chunk compression ("" = none)',
           choices=('zstd', 'lz4', '')),
+    Param('tap_dir', str, '', "directory of the simulator's tap files (dpso_common.tap), merged "
+          'into the bag at the end; "" = record every topic by subscribing'),
 )
 
 

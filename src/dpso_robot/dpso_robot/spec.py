@@ -5,6 +5,7 @@ from dpso_common import khepera
 from dpso_common.config import (CONTROL_DT, FINAL_TEST, MAX_SPEED, RELPOS_RATE, ROBOTS, SEED,
                                 ConfigError, Param, Spec)
 
+from .agent import SHUFFLES
 from .controller import NUM_WEIGHTS as N_WEIGHTS
 from .learner import NEIGHBOURHOODS
 
@@ -15,8 +16,9 @@ EVAL_SECONDS = Param('eval_seconds', float, 30.0, 'length of one evaluation', 's
                      lo=khepera.CONTROL_DT, hi=86400.0)
 SHUFFLE_SECONDS = Param('shuffle_seconds', float, 3.0, 'shuffle between evaluations', 's',
                         lo=khepera.CONTROL_DT, hi=3600.0)
-SHUFFLE = Param('shuffle', str, 'reposition', "shuffle: 'random_walk' (real robots) or "
-                "'reposition' (simulator)", choices=('random_walk', 'reposition'))
+SHUFFLE = Param('shuffle', str, 'reposition', "shuffle: 'random_walk' (real robots), "
+                "'reposition' (simulator) or 'none' (stand still for the window)",
+                choices=SHUFFLES)
 NEIGHBORHOOD = Param('neighborhood', str, 'lbest', 'PSO neighbourhood model (Sec. 4.1)',
                      choices=NEIGHBOURHOODS)
 RADIUS = Param('radius', float, 1.2, 'Model B communication radius', 'm', lo=0.0, hi=100.0)
