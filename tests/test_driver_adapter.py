@@ -204,7 +204,8 @@ def test_a_standard_driver_drives_the_unchanged_robot_node_to_the_native_score(
                                     ranges=ranges)))
     robot = processes.start(
         [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args', '-r', '__ns:=/robot_0',
-         '-p', 'robot_id:=0', '-p', 'robots:=1', '-p', 'mode:=test', '-p', 'test_repeats:=3',
+         '-p', 'robot_id:=0', '-p', 'robots:=1', '-p', 'task:=test',
+         '-p', 'final_test_repeats:=3',
          '-p', f'eval_seconds:={EVAL_S}', '-p', f'shuffle_seconds:={SHUFFLE_S}',
          '-p', 'shuffle:=random_walk', '-p', f'seed:={SEED}',
          '-p', 'test_weights:=[' + ','.join(f'{w:.6f}' for w in weights) + ']'],
@@ -248,8 +249,8 @@ def test_a_standard_driver_drives_the_unchanged_robot_node_to_the_native_score(
 
 @pytest.mark.parametrize('param, message', [
     ('ir_topics:=[ds0,ds1]', 'ir_topics must name 9 different topics'),
-    ('cmd_timeout:=100.0', 'parameter cmd_timeout'),
-    ('max_hold:=1.5', 'parameter max_hold'),
+    ('cmd_timeout:=100.0', 'cmd_timeout: 100.0 is out of range 0.01 .. 60'),
+    ('max_hold:=1.5', 'max_hold: expected an integer, got 1.5'),
     ('cmd_vel_topic:=a b', 'bad topic name'),
     ('stamp_tolerance:=0.04', 'two steps would merge'),
 ])

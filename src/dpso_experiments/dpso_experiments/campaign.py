@@ -8,6 +8,7 @@ import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
+from dpso_common.config import ROBOTS
 from dpso_common.files import write_json_atomic
 
 from .archive import load_manifest, read_archive
@@ -23,10 +24,10 @@ PAPER_TABLE2 = {0.3: 0.3, 0.8: 1.8, 1.0: 2.3, 1.2: 3.1, 3.3: 8.9, 5.0: 9.0}
 def _conditions():
     c = {}
     for t in (1, 2, 5, 10):
-        c[f'sim_team{t}_lbest'] = dict(robots=t, neighbourhood='lbest')
-    c['sim_model_a'] = dict(neighbourhood='model_a')
+        c[f'sim_team{t}_lbest'] = dict(robots=t, neighborhood='lbest')
+    c['sim_model_a'] = dict(neighborhood='model_a')
     for r in RANGES:
-        c[f'sim_model_b_r{r}'] = dict(neighbourhood='model_b', radius=r)
+        c[f'sim_model_b_r{r}'] = dict(neighborhood='model_b', radius=r)
     # the real-robot stand-in (Sec. 6): 3 s random wheel speeds instead of repositioning, the
     # board's 10 % range noise and occlusion, the calibrated Khepera III IR response, a 5 mm
     # foam bumper ring, robots started within 2 s of each other
@@ -39,10 +40,10 @@ def _conditions():
     # final tests of all three reposition between evaluations, so they measure alike
     c['sim_shuffle_random_walk'] = dict(shuffle='random_walk', test_shuffle='reposition')
     c['sim_shuffle_none'] = dict(shuffle='none', test_shuffle='reposition')
-    c['real_lbest'] = dict(neighbourhood='lbest', **real)
-    c['real_model_a'] = dict(neighbourhood='model_a', **real)
+    c['real_lbest'] = dict(neighborhood='lbest', **real)
+    c['real_model_a'] = dict(neighborhood='model_a', **real)
     for r in REAL_RANGES:
-        c[f'real_model_b_r{r}'] = dict(neighbourhood='model_b', radius=r, **real)
+        c[f'real_model_b_r{r}'] = dict(neighborhood='model_b', radius=r, **real)
     return c
 
 
@@ -112,7 +113,8 @@ ROBOTS_PER_TASK = 200    # a task runs this many robots' worth of runs at once (
 
 def batch_size(condition):
     """Runs of one condition simulated together in one process (engine.run_batch)."""
-    return max(1, min(50, ROBOTS_PER_TASK // CONDITIONS[condition].get('robots', 10)))
+    robots = CONDITIONS[condition].get('robots', ROBOTS.default)
+    return max(1, min(50, ROBOTS_PER_TASK // robots))
 
 
 def _task(args):
@@ -128,12 +130,16 @@ def _task(args):
 
 def _cost(condition, opts):
     c = CONDITIONS[condition]
-    robots = c.get('robots', 10)
+    robots = c.get('robots', ROBOTS.default)
     return (10 // robots) * (1.0 + 0.1 * robots)
 
 
 def _raise_interrupt(*_):
     raise KeyboardInterrupt
+
+
+# the engine's names for two keys of runs archived before RunConfig took the spec's names
+LEGACY_KEYS = {'swarm_size': 'particles', 'neighbourhood': 'neighborhood'}
 
 
 def _same(run, cfg):
@@ -142,7 +148,7 @@ def _same(run, cfg):
     if not isinstance(run, dict) or not isinstance(run.get('config'), dict):
         return False
     want = json.loads(json.dumps(asdict(cfg)))
-    have = run['config']
+    have = {LEGACY_KEYS.get(k, k): v for k, v in run['config'].items()}
     defaults = json.loads(json.dumps(asdict(type(cfg)())))
     return all(have[k] == v if k in have else v == defaults[k] for k, v in want.items()) and \
         set(have) <= set(want)

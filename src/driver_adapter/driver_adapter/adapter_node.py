@@ -12,81 +12,43 @@ import signal
 
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              NameValidationException)
+from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
-from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import JointState, Range
 
 from dpso_interfaces.msg import IrProximity
 
 from dpso_common import diagnostics, khepera, qos
 from dpso_common.background import BackgroundWriter
-from dpso_common.params import float_descriptor, int_descriptor
+from dpso_common.config import ConfigError
+from dpso_common.params import declare
 from dpso_common.rejections import RejectionLog
 from dpso_common.spin import run_node
 
 from .collector import StepCollector
 from .convert import WHEEL_JOINTS, check_twist, pick_wheels, range_to_proximity
+from .spec import SPEC, check
 from .watchdog import CommandWatchdog
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
-DEFAULT_IR_TOPICS = [f'driver/ds{i}' for i in range(khepera.NUM_SENSORS)]
-
-
-def _read_only(d):
-    d.read_only = True      # read once at start: a live change would be ignored
-    return d
 
 
 class DriverAdapter(Node):
     def __init__(self):
         super().__init__('driver_adapter')
-
-        def p(name, default, desc):
-            try:
-                return self._declare(name, default, _read_only(desc))
-            except (InvalidParameterTypeException, InvalidParameterValueException) as e:
-                self.get_logger().fatal(f'parameter {name}: {e}')
-                raise SystemExit(2)
-        text = ParameterDescriptor
-        ir_topics = list(p('ir_topics', DEFAULT_IR_TOPICS, text(
-            description='the driver\'s sensor_msgs/Range topics, one per IR sensor, in ds0..ds8 '
-                        'order (relative names resolve in this node\'s namespace)')))
-        cmd_topic = p('cmd_vel_topic', 'driver/cmd_vel', text(
-            description='where the driver reads geometry_msgs/Twist'))
-        js_topic = p('joint_states_topic', 'driver/joint_states', text(
-            description='where the driver publishes sensor_msgs/JointState'))
-        left = p('left_wheel_joint', WHEEL_JOINTS[0], text(
-            description='the left wheel\'s joint name in the driver\'s JointState'))
-        right = p('right_wheel_joint', WHEEL_JOINTS[1], text(
-            description='the right wheel\'s joint name in the driver\'s JointState'))
-        cmd_timeout = p('cmd_timeout', 0.5, float_descriptor(
-            'no cmd_vel for this long [s]: a zero Twist (motors stop), repeated as long', 0.01,
-            60.0))
-        step_timeout = p('step_timeout', 0.05, float_descriptor(
-            'a step waits this long [s] for its missing sensors before it goes out', 0.001, 10.0))
-        tolerance = p('stamp_tolerance', 0.0, float_descriptor(
-            'readings whose stamps differ by at most this much [s] belong to one step', 0.0, 1.0))
-        max_hold = p('max_hold', 2, int_descriptor(
-            'steps in a row a missing sensor may take its last reading; past that the step is '
-            'dropped (0 = drop every incomplete step)', 0, 1000))
-        control_dt = p('control_dt', khepera.CONTROL_DT, float_descriptor(
-            'the driver\'s IR period [s] (a stamp 4 periods back is a new time base)', 0.001,
-            10.0))
-        frame = p('frame_id', '', text(
-            description='IrProximity frame ("" = <namespace>/base_link)'))
-        rej_file = p('rejections_file', '', text(
-            description='JSON file of rejected input counts per reason ("" = none)'))
-        if len(ir_topics) != khepera.NUM_SENSORS or len(set(ir_topics)) != len(ir_topics):
-            self.get_logger().fatal(f'ir_topics must name {khepera.NUM_SENSORS} different '
-                                    f'topics (ds0..ds8), got {ir_topics}')
+        p = declare(self, SPEC)
+        try:
+            check(p)
+        except ConfigError as e:
+            self.get_logger().fatal(f'bad parameter: {e}')
             raise SystemExit(2)
-        if tolerance >= control_dt / 2:
-            self.get_logger().fatal(f'stamp_tolerance ({tolerance:g} s) must be under half of '
-                                    f'control_dt ({control_dt:g} s), or two steps would merge')
-            raise SystemExit(2)
+        ir_topics, cmd_topic = p['ir_topics'], p['cmd_vel_topic']
+        js_topic = p['joint_states_topic']
+        left, right, frame = p['left_wheel_joint'], p['right_wheel_joint'], p['frame_id']
+        cmd_timeout, step_timeout = p['cmd_timeout'], p['step_timeout']
+        tolerance, max_hold, control_dt = p['stamp_tolerance'], p['max_hold'], p['control_dt']
+        rej_file = p['rejections_file']
         self.left, self.right = left, right
         ns = self.get_namespace().strip('/')
         self.frame = frame or f'{ns or "robot"}/base_link'
@@ -126,18 +88,6 @@ class DriverAdapter(Node):
         self.get_logger().info(f'IR from {ir_topics[0]}..{ir_topics[-1]}, Twist to {cmd_topic}, '
                                f'wheels {left!r} / {right!r} of {js_topic}; cmd_timeout '
                                f'{cmd_timeout:g} s, step_timeout {step_timeout:g} s')
-
-    def _declare(self, name, default, desc):
-        """declare_parameter, taking an integer where a float is declared (a YAML `1`)."""
-        try:
-            return self.declare_parameter(name, default, desc).value
-        except InvalidParameterTypeException:
-            given = self._parameter_overrides.get(name)
-            if not (isinstance(default, float) and given is not None
-                    and type(given.value) is int):
-                raise
-            return self.declare_parameter(name, float(given.value), desc,
-                                          ignore_override=True).value
 
     def _now(self):
         return self.wall.now().nanoseconds * 1e-9

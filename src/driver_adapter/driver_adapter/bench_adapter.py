@@ -40,8 +40,8 @@ def _stop(procs):
 def run(steps=300, domain=None):
     domain = domain or 1 + (os.getpid() * 17 + 31) % 100
     env = _env(domain)
-    robot = ['dpso_robot.robot_node', '--ros-args', '-p', 'robots:=2', '-p', 'mode:=test',
-             '-p', 'test_repeats:=100000', '-p', 'shuffle:=random_walk']
+    robot = ['dpso_robot.robot_node', '--ros-args', '-p', 'robots:=2', '-p', 'task:=test',
+             '-p', 'final_test_repeats:=100000', '-p', 'shuffle:=random_walk']
     procs = [_start(robot + ['-r', '__ns:=/robot_0', '-p', 'robot_id:=0'], env),
              _start(robot + ['-r', '__ns:=/robot_1', '-p', 'robot_id:=1'], env),
              _start(['driver_adapter.adapter_node', '--ros-args', '-r', '__ns:=/robot_1'], env)]
