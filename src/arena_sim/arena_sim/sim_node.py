@@ -53,7 +53,7 @@ from dpso_common.tap import TapWriter
 from rclpy.node import Node
 from rclpy.qos import (QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy,
                        qos_profile_sensor_data)
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistStamped
@@ -64,6 +64,7 @@ from std_msgs.msg import String
 from dpso_interfaces.msg import IrProximity, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive
 
+from .cdr_patch import Patcher
 from .lockstep import ACCEPTED, FUTURE, Lockstep
 from .pose_file import PoseFileWriter
 from .spec import SPEC
@@ -147,8 +148,13 @@ class ArenaSim(Node):
                 IrProximity, f'robot_{i}/ir_proximity', qos_profile_sensor_data))
             self.js_pubs.append(self.create_publisher(
                 JointState, f'robot_{i}/joint_states', qos_profile_sensor_data))
-            self.create_subscription(TwistStamped, f'robot_{i}/cmd_vel',
-                                     lambda m, i=i: self.on_cmd(i, m), RELIABLE_10)
+            if self.tap is None:
+                self.create_subscription(TwistStamped, f'robot_{i}/cmd_vel',
+                                         lambda m, i=i: self.on_cmd(i, m), RELIABLE_10)
+            else:       # the bytes for the tap and the message from one deserialisation
+                self.create_subscription(TwistStamped, f'robot_{i}/cmd_vel',
+                                         lambda d, i=i: self.on_cmd_bytes(i, d), RELIABLE_10,
+                                         raw=True)
         self.recorder_matched, self.recorder_since = set(), None
         if self.wait_for_recorder:
             self.create_subscription(String, '/dpso_recorder/matched', self.on_recorder_matched,
@@ -172,6 +178,10 @@ class ArenaSim(Node):
             self.ir_msgs[i].range_max = float(self.cfg.ir_range)
             self.js_msgs[i].header.frame_id = f'robot_{i}/base_link'
             self.js_msgs[i].name = list(WHEEL_JOINTS)
+            self.js_msgs[i].velocity = [0.0, 0.0]
+        if self.tap is not None:    # each step's bytes patched into a template (cdr_patch.py)
+            self.ir_patch = [Patcher(m, [('proximity', 'f')]) for m in self.ir_msgs]
+            self.js_patch = [Patcher(m, [('velocity', 'd')]) for m in self.js_msgs]
 
         self.log_wall, self.log_step = time.monotonic(), 0
         self.js_listened = [True] * n   # joint_states subscribed (refresh_listeners)
@@ -244,13 +254,15 @@ class ArenaSim(Node):
                 if force or self.js_listened[i]:
                     self.js_pubs[i].publish(js)
                 if tap is not None:          # the encoders' record, listened to or not
-                    tap.write(self.tap_js[i], time.time_ns(), serialize_message(js))
+                    tap.write(self.tap_js[i], time.time_ns(), self.js_patch[i].patch(
+                        stamp.sec, stamp.nanosec, joint[i].tobytes()))
             ir = self.ir_msgs[i]
             ir.header.stamp = stamp
             ir.proximity = array.array('f', prox[i].tobytes())
             self.ir_pubs[i].publish(ir)
             if tap is not None:
-                tap.write(self.tap_ir[i], time.time_ns(), serialize_message(ir))
+                tap.write(self.tap_ir[i], time.time_ns(), self.ir_patch[i].patch(
+                    stamp.sec, stamp.nanosec, prox[i].tobytes()))
 
     def refresh_listeners(self):
         self.js_listened = [p.get_subscription_count() > 0 for p in self.js_pubs]
@@ -296,9 +308,18 @@ class ArenaSim(Node):
         if not self.done and self.lock.may_step(self.active):
             self.advance()
 
+    def on_cmd_bytes(self, i, data):
+        """With a tap: every command received, as a recorder hears it, then on_cmd."""
+        self.tap.write(self.tap_cmd[i], time.time_ns(), data)
+        try:
+            msg = deserialize_message(data, TwistStamped)
+        except Exception:  # noqa: BLE001 - bytes that are no TwistStamped: count, go on
+            self.invalid_commands += 1
+            self.rejections.count('malformed_cmd_vel')
+            return
+        self.on_cmd(i, msg)
+
     def on_cmd(self, i, msg: TwistStamped):
-        if self.tap is not None:             # every command received, as a recorder hears it
-            self.tap.write(self.tap_cmd[i], time.time_ns(), serialize_message(msg))
         v = (msg.twist.linear.x, msg.twist.angular.z)
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
             self.invalid_commands += 1
