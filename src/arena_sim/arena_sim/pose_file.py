@@ -8,9 +8,9 @@ frame), preceded by one header row [MAGIC, n, 0, ...] of the same width. A resta
 appends a new header and a new time base. Rows go to disk in blocks through a
 BackgroundWriter, so a step costs a list append.
 """
-import os
-
 import numpy as np
+
+from dpso_common.background import BlockFile
 
 MAGIC = -1.0e300        # a header row starts with this (no time is negative)
 BLOCK = 64              # rows buffered before a write is handed to the writer
@@ -18,29 +18,21 @@ BLOCK = 64              # rows buffered before a write is handed to the writer
 
 class PoseFileWriter:
     def __init__(self, path, n, writer):
-        self.path, self.n, self.writer = path, int(n), writer
+        self.n = int(n)
         self.width = 2 + 3 * self.n
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        self.file = BlockFile(path, writer, BLOCK)
         head = np.zeros(self.width)
         head[0], head[1] = MAGIC, self.n
-        self.rows = [head.astype('<f8').tobytes()]
+        self.file.add(head.astype('<f8').tobytes())
 
     def add(self, sim_time, wall_time, poses):
         row = np.empty(self.width)
         row[0], row[1] = sim_time, wall_time
         row[2:] = np.asarray(poses, dtype=float).reshape(-1)
-        self.rows.append(row.astype('<f8').tobytes())
-        if len(self.rows) >= BLOCK:
-            self.flush()
+        self.file.add(row.astype('<f8').tobytes())
 
     def flush(self):
-        if self.rows:
-            data, self.rows = b''.join(self.rows), []
-            self.writer.submit(self._append, data)
-
-    def _append(self, data):
-        with open(self.path, 'ab') as f:
-            f.write(data)
+        self.file.flush()
 
 
 def read(path):

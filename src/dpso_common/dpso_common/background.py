@@ -63,6 +63,30 @@ class BackgroundWriter:
                     self._cv.notify_all()
 
 
+class BlockFile:
+    """Bytes appended to a binary file through a BackgroundWriter, in blocks: add() costs a
+    list append; every `block` pieces (and on flush()) one write is handed to the writer."""
+
+    def __init__(self, path, writer, block=256):
+        self.path, self.writer, self.block = path, writer, int(block)
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        self.parts = []
+
+    def add(self, data):
+        self.parts.append(data)
+        if len(self.parts) >= self.block:
+            self.flush()
+
+    def flush(self):
+        if self.parts:
+            data, self.parts = b''.join(self.parts), []
+            self.writer.submit(self._append, data)
+
+    def _append(self, data):
+        with open(self.path, 'ab') as f:
+            f.write(data)
+
+
 class CsvLog:
     """Rows appended to a CSV file through a BackgroundWriter (opened on first write; a failed
     open or write is counted by the writer, and the next row tries again)."""

@@ -10,8 +10,9 @@ in blocks through a BackgroundWriter; a torn last record (the node killed mid-wr
 on reading. A restarted node appends its own topic records again (same ids, same topics).
 """
 import json
-import os
 import struct
+
+from .background import BlockFile
 
 BLOCK = 256              # records buffered before a write is handed to the writer
 _TOPIC = struct.Struct('<cHI')
@@ -20,10 +21,8 @@ _MSG = struct.Struct('<cHqI')
 
 class TapWriter:
     def __init__(self, path, writer):
-        self.path, self.writer = path, writer
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        self.file = BlockFile(path, writer, BLOCK)
         self.ids = {}                    # topic -> id
-        self.parts = []
         self.count = 0
 
     def topic(self, topic, type_name, qos):
@@ -31,24 +30,15 @@ class TapWriter:
         if topic not in self.ids:
             i = self.ids[topic] = len(self.ids)
             meta = json.dumps(dict(topic=topic, type=type_name, qos=qos)).encode()
-            self.parts.append(_TOPIC.pack(b'T', i, len(meta)) + meta)
+            self.file.add(_TOPIC.pack(b'T', i, len(meta)) + meta)
         return self.ids[topic]
 
     def write(self, topic_id, log_ns, data):
-        self.parts.append(_MSG.pack(b'M', topic_id, log_ns, len(data)))
-        self.parts.append(data)
+        self.file.add(_MSG.pack(b'M', topic_id, log_ns, len(data)) + data)
         self.count += 1
-        if len(self.parts) >= 2 * BLOCK:
-            self.flush()
 
     def flush(self):
-        if self.parts:
-            data, self.parts = b''.join(self.parts), []
-            self.writer.submit(self._append, data)
-
-    def _append(self, data):
-        with open(self.path, 'ab') as f:
-            f.write(data)
+        self.file.flush()
 
 
 def read(path):
