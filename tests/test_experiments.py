@@ -18,7 +18,7 @@ from dpso_experiments import stats
 TINY = ['--runs', '2', '--iterations', '1', '--eval-seconds', '1', '--shuffle-seconds', '0.5',
         '--select-repeats', '1', '--final-test-repeats', '2', '--jobs', '1']
 SHARED = TINY + ['--real-runs', '1']      # the real-robot-style conditions get one run each
-N_SHARED = 2 * 13 + 1 * 5                # 13 simulated conditions, 5 real-robot-style ones
+N_SHARED = 2 * 22 + 1 * 5                # 22 simulated conditions, 5 real-robot-style ones
 
 OUTPUTS = {
     'team-size': ['team_size.csv', 'team_size_summary.csv', 'fig4_team_size.png'],
@@ -30,6 +30,8 @@ OUTPUTS = {
     'real-robot': ['real_neighborhoods.csv', 'real_comm_range.csv',
                    'fig10_real_neighborhoods.png', 'fig11_real_comm_range.png'],
     'shuffle': ['shuffle.csv', 'shuffle_summary.csv', 'fig_shuffle.png'],
+    'swarm-size': ['swarm_size.csv', 'swarm_size_summary.csv', 'fig_swarm_size.png',
+                   'fig_swarm_size_curves.png'],
 }
 
 
@@ -48,12 +50,13 @@ def test_all_writes_every_output(shared_runs):
             assert p.exists() and p.stat().st_size > 0, (name, f)
     rep = (shared_runs / 'report.md').read_text()
     for title in ('Fig. 4', 'Fig. 5', 'Fig. 6', 'Fig. 7', 'Fig. 8', 'Table 2', 'Fig. 10',
-                  'Fig. 11', 'Beyond the paper: what the shuffle is for'):
+                  'Fig. 11', 'Beyond the paper: what the shuffle is for',
+                  'Beyond the paper: larger swarms'):
         assert title in rep
     assert ('2 runs per simulated condition, 1 per real-robot-style condition' in rep
             and '1 PSO iterations' in rep)
     n = sum(len(fs) for _, _, fs in os.walk(shared_runs / 'runs'))
-    assert n == N_SHARED and len(ex.EXPERIMENTS['all']) == 18
+    assert n == N_SHARED and len(ex.EXPERIMENTS['all']) == 27
     # the counts line states what is on disk, condition by condition
     line = next(x for x in rep.splitlines() if x.startswith('Runs per condition: '))
     stated = dict(kv.split(': ') for kv in line[len('Runs per condition: '):].split(', '))
@@ -329,3 +332,37 @@ def test_runs_made_before_a_config_field_existed_stay_valid():
     assert not _same(old, RunConfig(seed=4, test_shuffle='reposition'))
     assert not _same(old, RunConfig(seed=5))
     assert not _same({'config': dict(old['config'], unknown=1)}, cfg)
+
+
+def test_iterations_to_rise():
+    from dpso_experiments.swarm_size import iterations_to_rise
+    h = [{'mean': v} for v in (0.2, 0.5, 0.65, 0.7, 0.7)]
+    assert iterations_to_rise(h) == 2            # 0.2 + 0.9 * 0.5 = 0.65 first reached at 2
+    assert iterations_to_rise([{'mean': 0.5}, {'mean': 0.4}]) == 0     # never rose
+
+
+def test_swarm_size_conditions_are_the_papers_world_scaled():
+    from dpso_experiments.campaign import CONDITIONS, swarm_condition
+    for n in (20, 50, 100):
+        for nb in ('lbest', 'model_a', 'model_b'):
+            c = CONDITIONS[swarm_condition(n, nb)]
+            assert c['robots'] == c['particles'] == n and c['neighborhood'] == nb
+            assert c.get('radius', 1.2) == 1.2
+    # ten particles are the Fig. 5 runs themselves (no second copy of the same condition)
+    assert [swarm_condition(10, nb) for nb in ('lbest', 'model_a', 'model_b')] == \
+        ex.EXPERIMENTS['neighborhoods']
+
+
+@pytest.mark.parametrize('name', ['shuffle', 'swarm-size'])
+def test_beyond_the_paper_at_two_iterations(name, tmp_path):
+    """`--runs 1 --iterations 2` of each beyond-the-paper experiment, as a user would run it
+    (short evaluations so the suite stays quick)."""
+    ex.main([name, '--out', str(tmp_path), '--runs', '1', '--iterations', '2',
+             '--eval-seconds', '1', '--shuffle-seconds', '0.5', '--select-repeats', '1',
+             '--final-test-repeats', '1', '--jobs', '1'])
+    for c in ex.EXPERIMENTS[name]:
+        r = json.loads(next((tmp_path / 'runs' / c).glob('*.json')).read_text())
+        assert [h['iteration'] for h in r['history']] == [0, 1, 2]
+        assert 0.0 < r['final']['team_mean'] <= 1.0
+    for f in OUTPUTS[name]:
+        assert (tmp_path / f).stat().st_size > 0

@@ -8,6 +8,7 @@ from .campaign import CONDITIONS, CURVE_RANGES, EXPERIMENTS, PAPER_TABLE2, RANGE
 from .claims import METHOD, claims_table, verdict_counts
 from .figures import (_argmax, _fmt, _write_csv, bar_figure, curve, curve_figure, finals,
                       mean_sem, mwu)
+from .swarm_size import analyse_swarm_size
 
 
 def _per_run_rows(runs_by_cond, conditions, extra=lambda c: []):
@@ -249,7 +250,8 @@ def analyse_shuffle(runs, out):
 ANALYSES = {'team-size': analyse_team_size, 'neighborhoods': analyse_neighborhoods,
             'comm-range': analyse_comm_range, 'swarm-mean': analyse_swarm_mean,
             'diversity': analyse_diversity, 'neighbours': analyse_neighbours,
-            'real-robot': analyse_real, 'shuffle': analyse_shuffle}
+            'real-robot': analyse_real, 'shuffle': analyse_shuffle,
+            'swarm-size': analyse_swarm_size}
 
 
 def headline(results):

@@ -18,6 +18,8 @@ from .engine import RunConfig, run_batch
 RANGES = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)
 CURVE_RANGES = (0.3, 1.2, 3.3)
 REAL_RANGES = (0.3, 1.0, 3.3)
+SWARM_SIZES = (10, 20, 50, 100)
+SWARM_NEIGHBORHOODS = {'lbest': 'lbest', 'model_a': 'model_a', 'model_b': 'model_b_r1.2'}
 PAPER_TABLE2 = {0.3: 0.3, 0.8: 1.8, 1.0: 2.3, 1.2: 3.1, 3.3: 8.9, 5.0: 9.0}
 
 
@@ -40,6 +42,12 @@ def _conditions():
     # final tests of all three reposition between evaluations, so they measure alike
     c['sim_shuffle_random_walk'] = dict(shuffle='random_walk', test_shuffle='reposition')
     c['sim_shuffle_none'] = dict(shuffle='none', test_shuffle='reposition')
+    # beyond the paper (Sec. 7): larger swarms, one particle per robot, all in the one arena;
+    # the 10-particle case is the runs above (sim_team10_lbest, sim_model_a, sim_model_b_r1.2)
+    for n in SWARM_SIZES[1:]:
+        for nb, name in SWARM_NEIGHBORHOODS.items():
+            c[f'sim_swarm{n}_{name}'] = dict(robots=n, particles=n, neighborhood=nb,
+                                              **({'radius': 1.2} if nb == 'model_b' else {}))
     c['real_lbest'] = dict(neighborhood='lbest', **real)
     c['real_model_a'] = dict(neighborhood='model_a', **real)
     for r in REAL_RANGES:
@@ -48,6 +56,16 @@ def _conditions():
 
 
 CONDITIONS = _conditions()
+
+
+def swarm_condition(size, neighborhood):
+    """The condition of the swarm-size experiment with `size` particles on as many robots."""
+    if size == 10:
+        return {'lbest': 'sim_team10_lbest', 'model_a': 'sim_model_a',
+                'model_b': 'sim_model_b_r1.2'}[neighborhood]
+    return f'sim_swarm{size}_{SWARM_NEIGHBORHOODS[neighborhood]}'
+
+
 EXPERIMENTS = {
     'team-size': [f'sim_team{t}_lbest' for t in (1, 2, 5, 10)],
     'neighborhoods': ['sim_team10_lbest', 'sim_model_a', 'sim_model_b_r1.2'],
@@ -57,9 +75,10 @@ EXPERIMENTS = {
     'neighbours': [f'sim_model_b_r{r}' for r in RANGES],
     'real-robot': ['real_lbest', 'real_model_a'] + [f'real_model_b_r{r}' for r in REAL_RANGES],
     'shuffle': ['sim_team10_lbest', 'sim_shuffle_random_walk', 'sim_shuffle_none'],
+    'swarm-size': [swarm_condition(n, nb) for nb in SWARM_NEIGHBORHOODS for n in SWARM_SIZES],
 }
 ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 'neighbours',
-         'real-robot', 'shuffle']
+         'real-robot', 'shuffle', 'swarm-size']
 EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
 
 def is_real(condition):
@@ -129,9 +148,9 @@ def _task(args):
 
 
 def _cost(condition, opts):
-    c = CONDITIONS[condition]
-    robots = c.get('robots', ROBOTS.default)
-    return (10 // robots) * (1.0 + 0.1 * robots)
+    """Relative cost of one batch (runs of a batch x robots): the dearest go first."""
+    robots = CONDITIONS[condition].get('robots', ROBOTS.default)
+    return batch_size(condition) * (1.0 + 0.1 * robots)
 
 
 def _raise_interrupt(*_):
@@ -197,7 +216,7 @@ def ensure_runs(conditions, opts, out, jobs, log=print, run=True, done=None, clu
         for i in range(0, len(items), b):
             chunk = items[i:i + b]
             tasks.append((c, [x[0] for x in chunk], opts, [x[1] for x in chunk]))
-    tasks.sort(key=lambda t: (t[1][0] // batch_size(t[0]), -_cost(t[0], opts), t[0]))
+    tasks.sort(key=lambda t: (t[1][0], -_cost(t[0], opts), t[0]))
     todo = tasks
     if not run:
         log(f'{n_all - n_todo} of {n_all} runs done; report only')

@@ -3,7 +3,8 @@
     scripts/experiment NAME [--runs N] [--real-runs M] [--out DIR] [--jobs J] [--iterations K]
                             [--cluster ADDRESS] [--report-only]
 
-NAME: team-size | neighborhoods | comm-range | swarm-mean | diversity | neighbours | real-robot | all.
+NAME: team-size | neighborhoods | comm-range | swarm-mean | diversity | neighbours | real-robot |
+shuffle | swarm-size | all.
 Each learning run is one task (ProcessPoolExecutor over --jobs processes) whose result goes to its
 own file OUT/runs/<condition>/<seed>.json, written atomically; a run whose file exists with the
 same configuration is not redone, so an interrupted campaign resumes where it stopped, and
