@@ -14,13 +14,14 @@ import pytest
 from arena_sim.spec import SPEC as SIM
 from dpso_common.config import ConfigError, Param
 from dpso_experiments import run
-from dpso_experiments.spec import LAUNCH, RECORDER, SPEC as RUN
+from dpso_experiments.spec import LAUNCH, LAUNCH_DEFAULTS, RECORDER, SPEC as RUN
 from dpso_robot.spec import SPEC as ROBOT
 from relpos_emulator.spec import SPEC as RELPOS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NODES = {'robot': ROBOT, 'arena_sim': SIM, 'relpos_emulator': RELPOS, 'recorder': RECORDER}
-# scripts/run's own defaults for two node parameters (spec.py says why)
+# scripts/run's own defaults for two node parameters (spec.py says why); the launch file has
+# them too, but for its own (spec.LAUNCH_DEFAULTS)
 RUN_DEFAULTS = {'iterations': 10, 'clock_every': 16}
 
 
@@ -116,14 +117,17 @@ def test_one_name_one_concept_one_default_across_the_specs():
         for p in spec:
             by_name.setdefault(p.name, []).append((where, p))
     shared = {n: ps for n, ps in by_name.items() if len(ps) > 1}
+    own = {'scripts/run': RUN_DEFAULTS, 'launch': dict(RUN_DEFAULTS, **LAUNCH_DEFAULTS)}
     for name, ps in shared.items():
-        ref = [p for where, p in ps if where != 'scripts/run'][0]
+        ref = ps[0][1]
         for where, p in ps:
             _same_concept(ref, p)
-            if name not in RUN_DEFAULTS or where != 'scripts/run':
-                assert p.default == ref.default, (name, where)
-    for name, default in RUN_DEFAULTS.items():
-        assert RUN[name].default == default
+        defaults = {p.default for where, p in ps if name not in own.get(where, {})}
+        assert len(defaults) <= 1, (name, defaults)
+    for where, spec in (('scripts/run', RUN), ('launch', LAUNCH)):
+        for name, default in own[where].items():
+            assert spec[name].default == default, (where, name)
+    assert LAUNCH.names()[:len(RUN.names())] == RUN.names()   # every run key, in order
     for old in ('swarm_size', 'final_repeats', 'test_repeats', 'max_range', 'range_noise',
                 'bearing_noise_deg', 'rate', 'neighbourhood'):
         assert old not in by_name, old
@@ -132,7 +136,7 @@ def test_one_name_one_concept_one_default_across_the_specs():
             'final_test_repeats'} <= set(RUN.names()) & set(ROBOT.names())
     assert {'occlusion', 'relpos_max_range', 'relpos_range_noise'} <= set(RELPOS.names())
     assert {'ir_model', 'bumper_radius', 'mode', 'step_timeout'} <= set(SIM.names())
-    # every launch argument but its own three is a node parameter or a run key
+    # every launch argument but its own is a node parameter or a run key
     assert set(LAUNCH.names()) - {'sim', 'bag'} <= set(ROBOT.names()) | set(RUN.names())
 
 
@@ -166,27 +170,22 @@ def test_archived_campaign_runs_still_match_their_conditions():
         assert not campaign._same(stored, dataclasses.replace(cfg, radius=cfg.radius + 1))
 
 
-def test_every_parameter_scripts_run_passes_is_declared_by_its_node():
-    """A name a node does not declare is dropped by rclpy without a word: every -p that
-    scripts/run gives arena_sim, relpos_emulator and a robot (learning and testing) is one."""
-    from types import SimpleNamespace
-    from dpso_experiments.swarm_run import SwarmRun
-    started = []
-    sr = SwarmRun.__new__(SwarmRun)
-    sr.o = run.parse_args(['--stagger', '1.0', '--record'])
-    sr.procs = SimpleNamespace(start=lambda name, argv: started.append((name, argv)))
-    sr.state_dir, sr.key_dir, sr.tap_dir = '/tmp/state', '/tmp/keys', '/tmp/taps'
-    sr.poses = SimpleNamespace(path=lambda phase: f'/tmp/{phase}.f64')
-    sr.monitor = SimpleNamespace(phase='learn')
-    sr.start_sim(4)
-    sr.start_relpos(4)
-    sr.start_robot(0, 4, state_dir='/tmp/state')
-    sr.start_robot(1, 4, task='test', test_weights=[0.0] * 24, final_test_repeats=3,
-                   final_test='team')
-    for name, argv in started:
-        spec = NODES[name.split('_')[0] if name.startswith('robot_') else name]
-        given = {a.split(':=')[0] for a in argv if ':=' in a and not a.startswith('__')}
-        assert given - {'use_sim_time'} <= set(spec.names()), (name, given - set(spec.names()))
+def test_every_parameter_a_run_passes_is_declared_by_its_node():
+    """A name a node does not declare is dropped by rclpy without a word: every parameter that
+    scripts/run and the launch file (both through run_nodes.py) give arena_sim,
+    relpos_emulator, a robot (learning and testing) and the recorder is one."""
+    from dpso_experiments import run_nodes
+    o = run.options(['--stagger', '1.0', '--record', '--neighborhood', 'model_b'])
+    started = [('relpos_emulator', run_nodes.relpos_params(o, '/tmp/out')),
+               ('recorder', run_nodes.recorder_params(o, '/tmp/out'))]
+    for phase in run_nodes.PHASES:
+        started += [('arena_sim', run_nodes.sim_params(o, '/tmp/out', phase)),
+                    ('robot', run_nodes.robot_params(o, '/tmp/out', 0, phase, '/tmp/keys',
+                                                     [0.0] * 24))]
+    for name, params in started:
+        unknown = set(params) - {'use_sim_time'} - set(NODES[name].names())
+        assert not unknown, (name, unknown)
+        NODES[name].coerce({k: v for k, v in params.items() if k != 'use_sim_time'})
 
 
 # ----------------------------------------------------------------------- node parameters
@@ -257,60 +256,18 @@ def test_node_parameters_coerce_integers_and_refuse_live_changes(ros_env, monkey
         rclpy.try_shutdown()
 
 
-@pytest.mark.parametrize('package, node', [('arena_sim', 'arena_sim'),
-                                           ('relpos_emulator', 'relpos_emulator')])
-def test_the_packaged_params_files_are_the_specs_defaults(package, node):
+@pytest.mark.parametrize('package, node, key', [('arena_sim', 'arena_sim', 'arena_sim'),
+                                                ('relpos_emulator', 'relpos_emulator',
+                                                 'relpos_emulator'),
+                                                ('dpso_robot', 'robot', '/**/dpso_robot')])
+def test_the_packaged_params_files_are_the_specs_defaults(package, node, key):
     """config/<node>.yaml: only declared names, each value of its type and the spec's own
     default (occlusion off, like everywhere else)."""
     import yaml
-    with open(os.path.join(ROOT, 'src', package, 'config', f'{node}.yaml')) as f:
-        values = yaml.safe_load(f)[node]['ros__parameters']
+    name = 'dpso_robot' if node == 'robot' else node
+    with open(os.path.join(ROOT, 'src', package, 'config', f'{name}.yaml')) as f:
+        values = yaml.safe_load(f)[key]['ros__parameters']
     spec = NODES[node]
     assert spec.coerce(values, source=f'{node}.yaml') == {k: spec[k].default for k in values}
 
 
-def test_the_launch_file_describes_every_argument_and_passes_declared_names(monkeypatch):
-    """swarm.launch.py with stand-ins for launch / launch_ros (no wheels here; a real install
-    runs tests/test_launch_file.py): every argument has the spec's default and description,
-    and every parameter it hands a node is one that node declares."""
-    import importlib.util
-    import types
-
-    class Recorded:
-        def __init__(self, *args, **kw):
-            self.args, self.kw = args, kw
-
-    class Config(Recorded):
-        def perform(self, context):
-            return context[self.args[0]]
-    mods = {'launch': dict(LaunchDescription=Recorded),
-            'launch.actions': dict(DeclareLaunchArgument=Recorded, OpaqueFunction=Recorded),
-            'launch.substitutions': dict(LaunchConfiguration=Config),
-            'launch_ros': {}, 'launch_ros.actions': dict(Node=Recorded)}
-    for name, attrs in mods.items():
-        monkeypatch.setitem(sys.modules, name, types.SimpleNamespace(**attrs))
-    path = os.path.join(ROOT, 'src', 'dpso_experiments', 'launch', 'swarm.launch.py')
-    spec = importlib.util.spec_from_file_location('swarm_launch_stubbed', path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    ld = mod.generate_launch_description()
-    declared = {a.args[0]: a.kw for a in ld.args[0] if 'default_value' in a.kw}
-    assert list(declared) == LAUNCH.names()
-    for name, kw in declared.items():
-        assert kw['default_value'] == mod.ARGS[name]
-        assert LAUNCH[name].parse(kw['default_value']) == LAUNCH[name].default
-        assert kw['description'] == LAUNCH[name].describe()
-    context = dict(mod.ARGS, robots='3', particles='3', neighborhood='model_b', record='true')
-    nodes = mod._drivers(context) + mod._robots(context)
-    by_exe = {}
-    for n in nodes:
-        by_exe.setdefault(n.kw['executable'], []).append(n.kw['parameters'][0])
-    assert len(by_exe['robot']) == 3 and [p['robot_id'] for p in by_exe['robot']] == [0, 1, 2]
-    assert by_exe['robot'][0]['eval_seconds'] == 30.0 and by_exe['robot'][0]['particles'] == 3
-    specs = {'robot': ROBOT, 'arena_sim': SIM, 'relpos_emulator': RELPOS, 'recorder': RECORDER}
-    for exe, params in by_exe.items():
-        for p in params:
-            assert set(p) - {'use_sim_time'} <= set(specs[exe].names()), exe
-            specs[exe].coerce({k: v for k, v in p.items() if k != 'use_sim_time'})
-    with pytest.raises(ConfigError, match='robots'):
-        mod._robots(dict(context, robots='0'))

@@ -1,30 +1,110 @@
-"""The launch file for real ROS 2 installs: valid Python everywhere; where the launch packages
-exist (a real Jazzy install) it also builds its description with one node per robot."""
-import importlib.util
+"""The launch path (swarm.launch.py, dpso_experiments/launch_run.py) where launch and
+launch_ros are installed (a ROS 2 Jazzy install; they have no wheels on PyPI): every argument
+described from the spec; a run gives scripts/run's results and ends by itself; a robot that
+dies is respawned and resumes from its checkpoint; Ctrl-C ends everything cleanly."""
+import csv
+import json
 import os
 import py_compile
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
-LAUNCH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                      'src', 'dpso_experiments', 'launch', 'swarm.launch.py')
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+LAUNCH_FILE = os.path.join(ROOT, 'src', 'dpso_experiments', 'launch', 'swarm.launch.py')
+REASON = 'launch / launch_ros are not on PyPI; present on a real ROS 2 Jazzy install'
+BAD = ('Traceback', 'KeyboardInterrupt', 'context is invalid', 'terminate called')
+SMALL = dict(robots=2, particles=2, iterations=1, eval_seconds=2.0, final_select_repeats=1,
+             final_test_repeats=2, seed=3)
+ROS2 = [sys.executable, '-c', 'import sys; from ros2cli.cli import main; sys.exit(main())']
 
 
 def test_launch_file_compiles():
-    py_compile.compile(LAUNCH, doraise=True)
+    py_compile.compile(LAUNCH_FILE, doraise=True)
 
 
-@pytest.mark.skipif(importlib.util.find_spec('launch_ros') is None,
-                    reason='launch/launch_ros are not on PyPI; present on a real Jazzy install')
-def test_launch_description_starts_sim_emulator_and_every_robot():
-    from launch import LaunchContext
-    spec = importlib.util.spec_from_file_location('swarm_launch', LAUNCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    ld = mod.generate_launch_description()
-    ctx = LaunchContext()
-    ctx.launch_configurations.update({k: v for k, v in mod.ARGS.items()})
-    ctx.launch_configurations['robots'] = '4'
-    robots = mod._robots(ctx)
-    assert len(robots) == 4
-    assert len(ld.entities) > 4
+def test_every_argument_is_the_specs_with_its_description():
+    pytest.importorskip('launch_ros', reason=REASON)
+    from launch.actions import DeclareLaunchArgument
+    from dpso_experiments.launch_run import generate_launch_description
+    from dpso_experiments.spec import LAUNCH
+    declared = [a for a in generate_launch_description().entities
+                if isinstance(a, DeclareLaunchArgument)]
+    assert [a.name for a in declared] == LAUNCH.names()
+    for a in declared:
+        p = LAUNCH[a.name]
+        assert a.description == p.describe() and 'no description' not in a.description
+        assert p.parse(''.join(s.perform(None) for s in a.default_value)) == p.default
+
+
+def _launch(processes, out, **args):
+    pytest.importorskip('launch_ros', reason=REASON)
+    pytest.importorskip('ros2launch', reason=REASON)
+    argv = ROS2 + ['launch', 'dpso_experiments', 'swarm.launch.py', f'out:={out}'] + \
+        [f'{k}:={v}' for k, v in args.items()]
+    return processes.start(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _evaluations(out):
+    with open(os.path.join(out, 'evaluations.csv')) as f:
+        return sorted(tuple(row[:6]) for row in csv.reader(f))
+
+
+def test_a_launch_run_gives_scripts_runs_results_and_ends_by_itself(processes, tmp_path):
+    launched = _launch(processes, tmp_path / 'launch', **SMALL)
+    text, _ = launched.communicate(timeout=300)
+    assert launched.returncode == 0, text
+    assert not [b for b in BAD if b in text], text
+    assert 'learning: 8/8 evaluations' in text and 'run completed' in text, text
+    ran = processes.start([sys.executable, '-m', 'dpso_experiments.run', '--out',
+                           str(tmp_path / 'run')] + [x for k, v in SMALL.items() for x in (
+                               '--' + k.replace('_', '-'), str(v))],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    out, _ = ran.communicate(timeout=300)
+    assert ran.returncode == 0, out
+    a, b = (json.loads((tmp_path / d / 'summary.json').read_text()) for d in ('launch', 'run'))
+    assert a['status'] == b['status'] == 'completed'
+    for key in ('iterations_completed', 'best_performance', 'best_weights', 'history', 'final',
+                'evaluations'):
+        assert a[key] == b[key], key
+    assert _evaluations(tmp_path / 'launch') == _evaluations(tmp_path / 'run')
+    assert a['startup_seconds'] > 0 and a['restarts'] == {}
+    for name in ('history.csv', 'learning_curve.png', 'trajectories.png', 'arena.gif'):
+        assert (tmp_path / 'launch' / name).exists(), name
+
+
+def _wait_for(p, marker, lines, timeout):
+    end = time.monotonic() + timeout
+    for line in p.stdout:
+        lines.append(line)
+        if marker in line or time.monotonic() > end:
+            return marker in line
+    return False
+
+
+def test_a_dead_robot_respawns_from_its_checkpoint_and_ctrl_c_ends_all_cleanly(processes,
+                                                                               tmp_path):
+    out = tmp_path / 'launch'
+    launched = _launch(processes, out, robots=2, particles=2, iterations=50,
+                       eval_seconds=30.0, seed=1)
+    lines = []
+    assert _wait_for(launched, 'iteration 2/50', lines, 120), ''.join(lines)
+    robot = subprocess.run(['pgrep', '-P', str(launched.pid), '-f', '__ns:=/robot_1'],
+                           capture_output=True, text=True).stdout.split()
+    assert len(robot) == 1, robot
+    os.kill(int(robot[0]), signal.SIGKILL)
+    assert _wait_for(launched, 'resumed from checkpoint', lines, 60), ''.join(lines)
+    assert _wait_for(launched, 'iteration', lines, 60), ''.join(lines)   # learning goes on
+    processes.kill(launched, signal.SIGINT)     # a terminal's Ctrl-C: the whole group
+    rest, _ = launched.communicate(timeout=120)
+    text = ''.join(lines) + rest
+    assert launched.returncode == 0, text
+    assert 'robot_1 exited with code -9: respawning it from its checkpoint' in text
+    assert not [b for b in BAD if b in text], text
+    assert 'has died' not in text.split('robot_1 exited with code -9')[1], text
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['status'] == 'interrupted' and summary['restarts'] == {'robot_1': 1}
+    assert summary['iterations_completed'] >= 2

@@ -25,6 +25,7 @@ setup(
             'run = dpso_experiments.run:main',
             'experiment = dpso_experiments.experiment:main',
             'recorder = dpso_experiments.recorder:main',
+            'results = dpso_experiments.results_node:main',
             'replay = dpso_experiments.replay:main',
         ],
     },

@@ -1,16 +1,42 @@
-"""Spinning a node, for every node of the project (robot, simulator, emulator).
+"""Spinning a node, for every node of the project (robot, simulator, emulator, adapter).
+
+Ctrl-C and SIGTERM (what `ros2 launch` and scripts/run send) only set a flag (StopSignal): the
+spin loop sees it between callbacks, so no callback ever runs on an invalidated context and no
+KeyboardInterrupt lands in destroy_node; then the node's last writes, destroy_node, shutdown,
+exit code 0. rclpy's own handlers are off (they shut the context down under a running callback).
 
 The EventsExecutor of this rclpy (experimental in Jazzy) is several times faster here, but its
-blocking spin() / spin_once() without a timeout never dispatch anything and ignore Ctrl-C; with
-it we call spin_once with a timeout, which blocks in the middleware until work arrives (no busy
-loop) and returns at least every 0.2 s so that shutdown is seen.
+blocking spin() / spin_once() without a timeout never dispatch anything and ignore Ctrl-C; every
+executor is therefore spun with spin_once and a timeout, which blocks in the middleware until
+work arrives (no busy loop) and returns at least every POLL s so that the flag is seen.
 DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor."""
 import gc
 import os
+import signal
 
 import rclpy
-from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
-                             SingleThreadedExecutor)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+POLL = 0.2   # [s] of wall time: the longest a stop request waits to be seen
+
+
+class StopSignal:
+    """SIGINT and SIGTERM set `requested` (and call on_signal, if given); nothing else."""
+
+    def __init__(self, on_signal=None):
+        self.requested = False
+        self.on_signal = on_signal
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame):
+        self.requested = True
+        if self.on_signal is not None:
+            self.on_signal(signum)
+
+    def __bool__(self):
+        return self.requested
 
 
 def make_executor():
@@ -23,29 +49,32 @@ def make_executor():
         return SingleThreadedExecutor()
 
 
-def spin(node, executor=None):
-    """rclpy.spin(node, executor), with the EventsExecutor work-around above."""
+def spin(node, executor=None, stop=lambda: False):
+    """Spin node until stop() is true or the context is shut down."""
     executor = executor or make_executor()
-    if isinstance(executor, (SingleThreadedExecutor, MultiThreadedExecutor)):
-        rclpy.spin(node, executor)
-        return
     executor.add_node(node)
     try:
-        while executor.context.ok():
-            executor.spin_once(timeout_sec=0.2)
+        while executor.context.ok() and not stop():
+            executor.spin_once(timeout_sec=POLL)
     finally:
         executor.remove_node(node)
+        try:
+            executor.shutdown(timeout_sec=1.0)
+        except Exception:  # noqa: BLE001 - an executor that cannot shut down has nothing left
+            pass
 
 
 def run_node(make_node, args=None, on_exit=None):
-    """main() of every node, the Jazzy shutdown pattern: init, spin until Ctrl-C or shutdown,
-    then on_exit(node) (e.g. a last write of its counters), destroy the node, shut down."""
-    rclpy.init(args=args)
+    """main() of every node: init, spin until Ctrl-C, SIGTERM or shutdown, then on_exit(node)
+    (e.g. a last write of its counters, a last zero command) while the context is still valid,
+    destroy the node, shut down; exit code 0 (SystemExit from make_node keeps its code)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopSignal()
     node = None
     try:
         node = make_node()
         gc.freeze()     # what exists now lives as long as the node: no collector scans of it
-        spin(node)
+        spin(node, stop=lambda: stop.requested)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

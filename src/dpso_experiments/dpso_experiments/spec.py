@@ -51,15 +51,18 @@ def check(o):
 
 BAG = Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<time>)')
 
-# swarm.launch.py's arguments: the same Params (names, defaults, descriptions) and three of
-# its own
+# swarm.launch.py's arguments: scripts/run's keys (the same Params) with the launch path's own
+# defaults (the paper's 50 iterations; a dead node respawns) and four of its own
+LAUNCH_DEFAULTS = {'iterations': robot.ITERATIONS.default, 'on_child_exit': 'restart'}
 LAUNCH = Spec(
-    ROBOTS, robot.PARTICLES, robot.ITERATIONS, robot.EVAL_SECONDS, robot.NEIGHBORHOOD,
-    robot.RADIUS, robot.SHUFFLE, SEED, robot.FINAL_SELECT_REPEATS, robot.SPEC['state_dir'],
-    OCCLUSION,
+    *(p.but(default=LAUNCH_DEFAULTS[p.name]) if p.name in LAUNCH_DEFAULTS else p for p in SPEC),
     Param('sim', bool, True, 'start arena_sim and relpos_emulator (false: real robots, their '
           'drivers started apart)'),
-    robot.SPEC['key_dir'], robot.SPEC['run_nonce'], SPEC['record'], BAG,
+    robot.SPEC['key_dir'].but(help='directory with robot_<id>.key and keyring.json (docs/'
+                              'SECURITY.md); "" = a new key pair per robot and a nonce in '
+                              'OUT/keys, as scripts/run'),
+    robot.SPEC['run_nonce'], BAG.but(help='record: the bag directory ("" = OUT/bag, as '
+                                          'scripts/run)'),
 )
 
 # the bag recorder's parameters (recorder.py)
@@ -75,3 +78,10 @@ RECORDER = Spec(
 def launch_text(value):
     """A value as a launch argument's text (what Param.parse reads back)."""
     return ('true' if value else 'false') if isinstance(value, bool) else str(value)
+
+# the launch path's results node (results_node.py): the run's options come from OUT
+RESULTS = Spec(
+    SPEC['out'],
+    Param('phase', str, 'learn', "the phase it watches: 'learn', then the end protocol's "
+          "'alone' and 'team'", choices=('learn', 'alone', 'team')),
+)

@@ -8,8 +8,6 @@ Runs in the robot's namespace (robot_<i>), beside the robot node (docs/DRIVER.md
 Thin glue: the conversions are convert.py, collector.py and watchdog.py. Bad input is counted
 per reason (RejectionLog, /diagnostics) and dropped.
 """
-import signal
-
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import NameValidationException
@@ -81,10 +79,6 @@ class DriverAdapter(Node):
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             f'driver_adapter: {ns}', ns, self.rejections.counts, self.rejections.write_errors,
             dict(self.counts, stops=self.watchdog.stops))])
-        # Ctrl-C / SIGTERM: the last zero Twist must go out while the middleware still takes
-        # it (rclpy's own handler invalidates the context first), then the spin ends
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._on_signal)
         self.get_logger().info(f'IR from {ir_topics[0]}..{ir_topics[-1]}, Twist to {cmd_topic}, '
                                f'wheels {left!r} / {right!r} of {js_topic}; cmd_timeout '
                                f'{cmd_timeout:g} s, step_timeout {step_timeout:g} s')
@@ -143,10 +137,6 @@ class DriverAdapter(Node):
         if self.watchdog.stop_due(self._now()):
             self.twist_pub.publish(Twist())
 
-    def _on_signal(self, signum, frame):
-        self.stop_motors()
-        self.context.try_shutdown()     # the spin ends, then the usual last writes (main)
-
     def stop_motors(self):
         """One last zero Twist (on shutdown), if the middleware still takes it."""
         try:
@@ -155,6 +145,7 @@ class DriverAdapter(Node):
             pass
 
     def close(self):
+        # on Ctrl-C / SIGTERM too: run_node calls it while the context still takes the Twist
         self.stop_motors()
         self.rejections.close()
         self.writer.close()

@@ -1,0 +1,124 @@
+"""Watching one phase of a distributed run (learning, the test alone, the test with the team):
+when it is done, its progress, and the loop that spins the monitor meanwhile. scripts/run
+(swarm_run.py) and the launch path (results_node.py) watch their phases with this. No ROS
+import: the executor and the monitor come from the caller."""
+import sys
+import time
+
+from tqdm import tqdm
+
+from . import protocol, run_nodes
+
+LAST_BESTS_GRACE = 5.0   # [s] of wall time to wait for the last iteration's bests
+CHECK_PERIOD = 0.1   # [s] of wall time between checks of progress, children and the end
+SHOW_EVERY = 0.5     # [s] of wall time between progress updates
+LINE_EVERY = 10.0    # [s] of wall time between progress lines (no terminal: a launch log)
+
+
+class LineBar:
+    """tqdm's interface as a line of text every LINE_EVERY s (and on each new iteration), for
+    output that is not a terminal: `ros2 launch` shows each line of a node's output."""
+
+    def __init__(self, total, desc, file=None):
+        self.total, self.desc, self.n = total, desc, 0
+        self.file = file or sys.stdout
+        self.postfix, self.shown, self.t0 = '', 0.0, time.monotonic()
+        self.last = None        # (n, postfix) of the last line shown
+
+    def set_postfix_str(self, text, refresh=False):
+        new = text.split(' best')[0] != self.postfix.split(' best')[0]   # another iteration
+        self.postfix = text
+        if new:
+            self.shown = 0.0
+
+    def update(self, k):
+        self.n += k
+        if time.monotonic() - self.shown >= LINE_EVERY:
+            self.show()
+
+    def show(self):
+        self.shown, self.last = time.monotonic(), (self.n, self.postfix)
+        wall = self.shown - self.t0
+        left = ''
+        if 0 < self.n < self.total:
+            left = f', ~{wall * (self.total - self.n) / self.n / 60:.1f} min left'
+        pct = 100.0 * self.n / self.total if self.total else 100.0
+        print(f'{self.desc}: {self.n}/{self.total} evaluations ({pct:.0f} %){left}'
+              f'{"; " + self.postfix if self.postfix else ""}', file=self.file, flush=True)
+
+    def close(self):
+        if self.last != (self.n, self.postfix):
+            self.show()
+
+
+def bar(total, desc):
+    """A progress bar on a terminal, progress lines otherwise."""
+    if sys.stdout.isatty():
+        return tqdm(total=total, desc=desc, unit='eval', dynamic_ncols=True, mininterval=1.0)
+    return LineBar(total, desc)
+
+
+class Phase:
+    """One phase's end and progress, from the monitor's records."""
+
+    def __init__(self, monitor, o, phase):
+        self.m, self.o, self.phase = monitor, o, phase
+        if phase == 'learn':
+            self.total = sum(protocol.evaluation_plan(o['robots'], o['particles'],
+                                                      o['iterations'], run_nodes.final_select(o)))
+        else:
+            self.total = run_nodes.phase_robots(o, phase) * o['final_test_repeats']
+        self.finished = None
+        self.bar = bar(self.total, 'learning' if phase == 'learn' else phase)
+
+    def done(self):
+        m, o = self.m, self.o
+        if self.phase != 'learn':
+            return m.count(self.phase) >= self.total
+        if m.done_robots() < o['robots'] or m.count('learn') < self.total:
+            return False
+        # the last iteration's bests may still be on their way: wait for them (a few s)
+        if self.finished is None:
+            self.finished = time.monotonic()
+        complete = len(m.bests.get(o['iterations'], {})) >= o['particles']
+        return complete or time.monotonic() - self.finished > LAST_BESTS_GRACE
+
+    def progress(self):
+        m = self.m
+        if self.phase == 'learn':
+            hist = m.history()
+            if hist:
+                h = hist[-1]
+                self.bar.set_postfix_str(f"iteration {h['iteration']}/{self.o['iterations']} "
+                                         f"best {h['best']:.3f} mean {h['mean']:.3f} "
+                                         f"sim {m.sim_seconds:.0f}s", refresh=False)
+        self.bar.update(m.count(self.phase) - self.bar.n)
+
+    def close(self):
+        self.progress()
+        self.bar.close()
+
+
+def watch(executor, monitor, phase, check):
+    """Spin the monitor until the phase is done, showing its progress; check() (called every
+    CHECK_PERIOD) raises to end the phase early (interrupted, timed out, a child failed)."""
+    shown, checked = 0.0, 0.0
+    while True:
+        # messages (true poses every control step) one by one; everything else at most
+        # every CHECK_PERIOD, so watching costs the lockstep next to nothing
+        executor.spin_once(timeout_sec=CHECK_PERIOD)
+        if time.monotonic() - checked < CHECK_PERIOD:
+            continue
+        checked = time.monotonic()
+        while True:                     # drain what is queued before doing anything else
+            before = monitor.callbacks
+            executor.spin_once(timeout_sec=0.0)
+            if monitor.callbacks == before:
+                break
+        if phase.done():
+            phase.close()
+            return
+        if time.monotonic() - shown > SHOW_EVERY:
+            phase.progress()
+            shown = time.monotonic()
+        check()

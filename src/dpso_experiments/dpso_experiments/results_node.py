@@ -1,0 +1,128 @@
+"""The launch path's results node (swarm.launch.py starts one per phase): watches the swarm
+channel like scripts/run does (monitor.py, phases.py), prints progress lines, writes OUT's
+summary.json, evaluations.csv, plots and pictures (results.py), and exits 0 when its phase is
+done; the launch file then stops the phase's nodes and starts the next phase, or, after the
+last, ends the launch. What the earlier phases found comes from OUT/state/results.json.
+
+Exit codes: 0 its phase done, or stopped by Ctrl-C / SIGTERM (summary.json says 'interrupted');
+2 bad parameters or options; 4 the run's timeout passed."""
+import json
+import os
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from dpso_common.config import ConfigError
+from dpso_common.params import declare
+from dpso_common.spin import StopSignal, make_executor
+
+from . import phases, protocol, run_nodes
+from .monitor import SwarmMonitor
+from .results import RunResults
+from .spec import RESULTS
+
+
+def last_phase(o):
+    return 'learn' if run_nodes.final_select(o) == 0 else 'team'
+
+
+def _load(path, default):
+    """A JSON file's content, default where it is missing or broken."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return default
+
+
+class PhaseResults:
+    def __init__(self, node, out, phase, stop):
+        self.node, self.out, self.phase, self.stop = node, out, phase, stop
+        self.o = _load(run_nodes.options_path(out), None)
+        if self.o is None:
+            raise ConfigError(f'out: no run options in {run_nodes.options_path(out)} '
+                              '(swarm.launch.py writes them)')
+        o = self.o
+        self.results = RunResults(out, o)
+        self.results.load()         # the run's start, what earlier phases found
+        per_robot = max(protocol.evaluation_plan(o['robots'], o['particles'],
+                                                 o['iterations'], run_nodes.final_select(o)))
+        self.monitor = SwarmMonitor(o['robots'], o['particles'], iterations=o['iterations'],
+                                    key_dir=o['key_dir'], run_nonce=o['run_nonce'],
+                                    max_records=2 * per_robot)   # a respawn may redo some
+        if phase != 'learn':
+            self.monitor.reset(run_nodes.phase_robots(o, phase), phase,
+                               max_records=2 * o['final_test_repeats'])
+        self.results.monitor = self.monitor
+
+    def check(self):
+        if self.stop:
+            raise KeyboardInterrupt
+        if time.monotonic() > self.results.wall0 + self.o['timeout']:
+            raise TimeoutError(f"run exceeded timeout {self.o['timeout']:g} s")
+
+    def run(self, executor):
+        log = self.node.get_logger()
+        code, status, final = 0, 'running', None
+        last = self.phase == last_phase(self.o)
+        try:
+            phases.watch(executor, self.monitor, phases.Phase(self.monitor, self.o, self.phase),
+                         self.check)
+            if last:
+                final = None if self.phase == 'learn' else self.results.final()
+                status = 'completed'
+        except KeyboardInterrupt:
+            status = 'interrupted'
+            failure = _load_text(run_nodes.failure_path(self.out))
+            if failure:
+                status = f'child failed: {failure}'
+        except TimeoutError as e:
+            code, status = 4, str(e)
+        self.results.restarts = _load(run_nodes.restarts_path(self.out), {})
+        self.results.write(status, final)
+        if status == 'running':
+            self.results.save(done=self.phase)   # the next phase's process goes on from here
+        else:
+            self.results.write_pictures(final, log=log.warn)
+        log.info(f"{self.phase}: {status}; results in {self.out}")
+        return code
+
+
+def _load_text(path):
+    try:
+        with open(path) as f:
+            return f.read().strip()
+    except OSError:
+        return ''
+
+
+def main(args=None):
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopSignal()
+    node, code = Node('dpso_results'), 0
+    executor = make_executor()
+    try:
+        p = declare(node, RESULTS)
+        try:
+            run = PhaseResults(node, os.path.abspath(p['out']), p['phase'], stop)
+        except (ConfigError, OSError, ValueError, KeyError) as e:
+            node.get_logger().fatal(f'bad options: {e}')
+            raise SystemExit(2)
+        executor.add_node(node)
+        executor.add_node(run.monitor)
+        code = run.run(executor)
+        run.monitor.destroy_node()
+    except SystemExit as e:
+        code = e.code
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,113 @@
+"""What each process of a distributed run is started with: its node parameters in each phase,
+from the run's options (spec.SPEC's keys) and its output directory. scripts/run (swarm_run.py)
+and the launch file (launch_run.py) both start their nodes with these, so the two paths run the
+same nodes with the same parameters. Pure Python: no ROS, no launch.
+
+OUT's layout: state/ (checkpoints, evaluation logs, rejection counts), state/taps/ (the
+simulator's record of its streams, --record), poses/<phase>.f64 (ground truth), keys/ (the
+run's signing keys), logs/ (scripts/run: one log per process), bag/ (--record)."""
+import os
+
+from dpso_common import seeds
+
+PHASES = ('learn', 'alone', 'team')     # learning, then the end protocol's two tests
+STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
+LOCKSTEP_WAIT = 2.0  # [wall s] a robot holds a reading for relative positions / bests
+
+
+def state_dir(out):
+    return os.path.join(out, 'state')
+
+
+def tap_dir(out):
+    return os.path.join(state_dir(out), 'taps')
+
+
+def key_dir(out):
+    return os.path.join(out, 'keys')
+
+
+def pose_path(out, phase):
+    """The pose file the simulator of `phase` writes (pose_log.PoseLog reads it)."""
+    return os.path.join(out, 'poses', f'{phase}.f64')
+
+
+def phase_robots(o, phase):
+    """Robots in a phase: the team while learning and in the team test, one alone."""
+    return 1 if phase == 'alone' else o['robots']
+
+
+def final_select(o):
+    """final_select_repeats in force (0: no end protocol)."""
+    return 0 if o['skip_final'] else o['final_select_repeats']
+
+
+def sim_params(o, out, phase):
+    """arena_sim's parameters in `phase`."""
+    p = dict(robots=phase_robots(o, phase), seed=o['seed'], mode=o['mode'],
+             realtime_factor=o['realtime_factor'], ir_model=o['ir_model'],
+             bumper_radius=o['bumper_radius'], step_timeout=o['step_timeout'],
+             clock_every=o['clock_every'], wait_for_recorder=o['record'],
+             pose_log=pose_path(out, phase),
+             tap=os.path.join(tap_dir(out), f'{phase}.tap') if o['record'] else '',
+             rejections_file=os.path.join(state_dir(out), 'rejections_arena_sim.json'))
+    if phase != 'learn':
+        p['final_test'] = phase
+    return p
+
+
+def relpos_params(o, out):
+    """relpos_emulator's parameters (learning only: the tests use no relative positions)."""
+    return dict(robots=o['robots'], seed=o['seed'], occlusion=o['occlusion'],
+                relpos_max_range=o['relpos_max_range'], use_sim_time=True,
+                relpos_range_noise=o['relpos_range_noise'],
+                relpos_bearing_noise_deg=3.0 if o['relpos_range_noise'] else 0.0,
+                body_radius=o['bumper_radius'],
+                rejections_file=os.path.join(state_dir(out), 'rejections_relpos_emulator.json'))
+
+
+def needs_relpos(o):
+    """lbest never uses relative positions: no emulator."""
+    return o['neighborhood'] != 'lbest'
+
+
+def robot_params(o, out, r, phase, keys, weights=None):
+    """dpso_robot's parameters for robot r in `phase` (keys: the key directory; weights: the
+    selected controller, for the tests)."""
+    robots = phase_robots(o, phase)
+    p = dict(robot_id=r, robots=robots, particles=o['particles'], iterations=o['iterations'],
+             eval_seconds=o['eval_seconds'], shuffle_seconds=o['shuffle_seconds'],
+             shuffle=o['shuffle'], neighborhood=o['neighborhood'], radius=o['radius'],
+             seed=o['seed'], final_select_repeats=final_select(o), use_sim_time=True,
+             key_dir=keys,
+             # lockstep: wait for what a segment end needs (the engine's numbers)
+             lockstep_wait=LOCKSTEP_WAIT if o['mode'] == 'lockstep' else 0.0)
+    if o['stagger']:   # loosely synchronised robots: robot r starts r x stagger s later
+        p['start_time'] = STAGGER_BASE + r * float(o['stagger'])
+    elif o['sync_spread']:     # the engine's rule: U[0, spread) s each (seeds.start_offsets)
+        p['start_time'] = seeds.start_offsets(o['seed'], robots, o['sync_spread'])[r]
+    if phase == 'learn':
+        p['state_dir'] = state_dir(out)
+    else:
+        p.update(task='test', test_weights=[float(x) for x in weights],
+                 final_test_repeats=o['final_test_repeats'], final_test=phase)
+    return p
+
+
+def recorder_params(o, out):
+    return dict(robots=o['robots'], bag=os.path.join(out, 'bag'), tap_dir=tap_dir(out))
+
+
+def options_path(out):
+    """The run's options as the launch file checked them (results_node.py reads them)."""
+    return os.path.join(state_dir(out), 'run_options.json')
+
+
+def restarts_path(out):
+    """{child name: times respawned}, kept by the launch file (summary.json "restarts")."""
+    return os.path.join(state_dir(out), 'restarts.json')
+
+
+def failure_path(out):
+    """Why the launch stopped the run (a child failed), for summary.json's status."""
+    return os.path.join(state_dir(out), 'failure.txt')
