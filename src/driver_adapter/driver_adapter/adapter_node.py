@@ -10,6 +10,7 @@ per reason (RejectionLog, /diagnostics) and dropped.
 """
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
@@ -29,6 +30,7 @@ from .convert import WHEEL_JOINTS, check_twist, pick_wheels, range_to_proximity
 from .spec import SPEC, check
 from .watchdog import CommandWatchdog
 
+STOP_ACK_WAIT = 1.0   # [s] of wall time the last zero Twist may take to be acknowledged
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 
 
@@ -138,9 +140,11 @@ class DriverAdapter(Node):
             self.twist_pub.publish(Twist())
 
     def stop_motors(self):
-        """One last zero Twist (on shutdown), if the middleware still takes it."""
+        """One last zero Twist (on shutdown), if the middleware still takes it, and a wait
+        (STOP_ACK_WAIT at most) until the driver has it: the process ends right after."""
         try:
             self.twist_pub.publish(Twist())
+            self.twist_pub.wait_for_all_acked(Duration(seconds=STOP_ACK_WAIT))
         except Exception:  # noqa: BLE001 - the context may be gone already
             pass
 
