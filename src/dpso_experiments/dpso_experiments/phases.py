@@ -41,7 +41,8 @@ class LineBar:
         wall = self.shown - self.t0
         left = ''
         if 0 < self.n < self.total:
-            left = f', ~{wall * (self.total - self.n) / self.n / 60:.1f} min left'
+            t = wall * (self.total - self.n) / self.n
+            left = f', ~{t:.0f} s left' if t < 90 else f', ~{t / 60:.0f} min left'
         pct = 100.0 * self.n / self.total if self.total else 100.0
         print(f'{self.desc}: {self.n}/{self.total} evaluations ({pct:.0f} %){left}'
               f'{"; " + self.postfix if self.postfix else ""}', file=self.file, flush=True)

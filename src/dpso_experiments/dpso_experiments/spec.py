@@ -30,11 +30,11 @@ SPEC = Spec(
     OCCLUSION, relpos.RELPOS_MAX_RANGE, relpos.RELPOS_RANGE_NOISE,
     sim.IR_MODEL, sim.BUMPER_RADIUS, SYNC_SPREAD, sim.MODE, sim.REALTIME_FACTOR,
     sim.STEP_TIMEOUT,
-    Param('on_child_exit', str, 'stop', 'a child process that dies: stop the run (exit code '
-          '3), or restart it (a robot resumes from its checkpoint; arena_sim and '
-          'relpos_emulator start again; counted in summary.json "restarts")',
-          choices=('stop', 'restart')),
-    Param('timeout', float, 3600.0, 'the whole run (exit code 4 past it)', 's',
+    Param('on_child_exit', str, 'stop', 'a child process that dies: stop the run (summary.json '
+          '"status": "child failed: ..."; scripts/run exits with code 3), or restart it (a '
+          'robot resumes from its checkpoint; arena_sim and relpos_emulator start again; '
+          'counted in summary.json "restarts")', choices=('stop', 'restart')),
+    Param('timeout', float, 3600.0, 'the whole run (scripts/run: exit code 4 past it)', 's',
           lo=1.0, hi=10**7),
     Param('stagger', float, 0.0, 'robot r starts learning r x stagger s later (0 = together)',
           's', lo=0.0, hi=3600.0),
