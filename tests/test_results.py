@@ -1,0 +1,111 @@
+"""A run's results across the processes of its phases (the launch path hands each phase's
+findings to the next through OUT/state/results.json), the end protocol computed from the
+records, the progress lines of a run whose output is not a terminal, and the results node's
+refusal of a directory the launch file did not prepare."""
+import io
+import subprocess
+import sys
+import time
+from types import SimpleNamespace
+
+import pytest
+
+from dpso_experiments import phases, run_nodes
+from dpso_experiments.results import RunResults
+from dpso_experiments.spec import SPEC
+
+
+def _rec(phase, robot, particle, kind, perf, it=0):
+    return dict(phase=phase, robot=robot, particle=particle, iteration=it, kind=kind,
+                performance=perf, sim_time=1.0, weights=[float(particle)] * 24)
+
+
+def _monitor(evaluations, history=(), best=None, phase_sim=None, rejected=None):
+    return SimpleNamespace(evaluations=list(evaluations), history=lambda: list(history),
+                           final_best=lambda: best, phase_sim=phase_sim or {},
+                           rejected=rejected or {})
+
+
+def _opts(**kw):
+    return dict(SPEC.defaults(), robots=2, particles=2, final_test_repeats=2, **kw)
+
+
+def test_what_one_phase_found_is_the_next_phases_start(tmp_path):
+    o = _opts()
+    (tmp_path / 'state').mkdir()
+    learn = RunResults(str(tmp_path), o)
+    learn.save()                                  # the launch file: nothing yet, the start
+    wall0 = learn.wall0
+    learned = [_rec('learn', 0, 0, 'select', 0.5), _rec('learn', 1, 1, 'select', 0.7)]
+    hist = [dict(iteration=0, best=0.7, mean=0.6, diversity=None)]
+    first = RunResults(str(tmp_path), o)
+    first.load()
+    first.monitor = _monitor(learned, hist, (0.7, 1, [1.0] * 24), {'learn': 50.0},
+                             {'bad_signature': 2})
+    first.save(done='learn')
+    second = RunResults(str(tmp_path), o)
+    second.load()
+    assert abs(second.wall0 - wall0) < 0.05      # the run's start, not this process's
+    tests = [_rec('alone', 0, -1, 'fixed', 0.4)]
+    second.monitor = _monitor(tests, (), None, {'alone': 8.0}, {'bad_signature': 1})
+    assert second.evaluations() == learned + tests
+    assert second.history() == hist and second.best() == [0.7, 1, [1.0] * 24]
+    assert second.phase_sim() == {'learn': 50.0, 'alone': 8.0}
+    assert second.monitor_rejected() == {'bad_signature': 3}
+    assert second.done_phases() == ['learn']
+    assert second.selection()[0] == 1            # the highest selection mean
+
+
+def test_the_end_protocol_from_the_records(tmp_path):
+    r = RunResults(str(tmp_path), _opts())
+    evals = [_rec('learn', 0, 0, 'select', 0.6), _rec('learn', 1, 1, 'select', 0.6),
+             _rec('learn', 0, 0, 'select', 0.6), _rec('learn', 1, 1, 'select', 0.6)]
+    # repeats x robots: run j is the mean over the robots of their j-th evaluation
+    evals += [_rec('alone', 0, -1, 'fixed', x) for x in (0.2, 0.4, 0.9)]   # a third: ignored
+    evals += [_rec('team', rb, -1, 'fixed', x) for rb, x in ((0, 0.1), (1, 0.3), (0, 0.5),
+                                                              (1, 0.7))]
+    r.monitor = _monitor(evals)
+    best, means, weights = r.selection()
+    assert best == 0 and means == {0: 0.6, 1: 0.6} and weights == [0.0] * 24  # tie: lowest
+    final = r.final()
+    assert final['alone_runs'] == pytest.approx([0.2, 0.4])
+    assert final['team_runs'] == pytest.approx([0.2, 0.6])
+    assert final['team_mean'] == pytest.approx(0.4) and final['selected_particle'] == 0
+    with pytest.raises(RuntimeError, match='no final selection'):
+        RunResults(str(tmp_path), _opts()).selection()
+
+
+def test_progress_lines_at_each_iteration_and_at_the_end(monkeypatch):
+    clock = [100.0]
+    monkeypatch.setattr(time, 'monotonic', lambda: clock[0])
+    out = io.StringIO()
+    bar = phases.LineBar(40, 'learning', file=out)
+    bar.update(0)                                          # the first line
+    bar.set_postfix_str('iteration 1/2 best 0.5 mean 0.4')
+    clock[0] += 1.0
+    bar.update(16)                                         # a new iteration: a line
+    bar.set_postfix_str('iteration 1/2 best 0.6 mean 0.5')
+    clock[0] += 1.0
+    bar.update(4)                                          # same iteration, 1 s later: none
+    clock[0] += phases.LINE_EVERY
+    bar.update(4)                                          # LINE_EVERY later: a line
+    bar.update(4)                                          # just after it: none
+    bar.close()                                            # the last state, not yet shown
+    bar.close()                                            # nothing new: no line
+    lines = out.getvalue().splitlines()
+    assert lines[0] == 'learning: 0/40 evaluations (0 %)'
+    assert lines[1].startswith('learning: 16/40 evaluations (40 %), ~') and \
+        lines[1].endswith('iteration 1/2 best 0.5 mean 0.4')
+    assert lines[2].startswith('learning: 24/40 evaluations (60 %)')
+    assert lines[3].startswith('learning: 28/40 evaluations (70 %)')
+    assert len(lines) == 4, lines
+
+
+def test_the_results_node_refuses_an_unprepared_directory(processes, tmp_path):
+    p = processes.start([sys.executable, '-m', 'dpso_experiments.results_node', '--ros-args',
+                         '-p', f'out:={tmp_path}'], stdout=subprocess.PIPE,
+                        stderr=subprocess.STDOUT, text=True)
+    out, _ = p.communicate(timeout=60)
+    assert p.returncode == 2, out
+    assert 'bad options: out: no run options in' in out and 'Traceback' not in out, out
+    assert run_nodes.options_path(str(tmp_path)) in out
