@@ -164,6 +164,7 @@ class SwarmRun:
             self.stop_recorder()
             self.results.write(status, final)
             self.results.write_pictures(final, log=tqdm.write)
+            self.executor.shutdown(timeout_sec=1.0)
             self.monitor.destroy_node()
             rclpy.try_shutdown()
             signal.signal(signal.SIGINT, prev)
