@@ -65,9 +65,8 @@ class LaunchRun:
         self.out = os.path.abspath(o['out'])
         state = run_nodes.state_dir(self.out)
         os.makedirs(state, exist_ok=True)
-        for path in (RunResults(self.out, o).state_path(), run_nodes.restarts_path(self.out),
-                     run_nodes.failure_path(self.out)):       # an earlier run's
-            if os.path.exists(path):
+        for path in (run_nodes.restarts_path(self.out), run_nodes.failure_path(self.out)):
+            if os.path.exists(path):      # an earlier run's
                 os.unlink(path)
         keys = o['key_dir']
         if not keys:        # signed swarm messages: a key pair per robot and a nonce, new
