@@ -1,7 +1,8 @@
 """The launch path (swarm.launch.py, dpso_experiments/launch_run.py) where launch and
 launch_ros are installed (a ROS 2 Jazzy install; they have no wheels on PyPI): every argument
 described from the spec; a run gives scripts/run's results and ends by itself; a robot that
-dies is respawned and resumes from its checkpoint; Ctrl-C ends everything cleanly."""
+dies is respawned and resumes from its checkpoint (on_child_exit:=stop: the run ends); Ctrl-C
+ends everything cleanly."""
 import csv
 import json
 import os
@@ -108,3 +109,21 @@ def test_a_dead_robot_respawns_from_its_checkpoint_and_ctrl_c_ends_all_cleanly(p
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['status'] == 'interrupted' and summary['restarts'] == {'robot_1': 1}
     assert summary['iterations_completed'] >= 2
+
+
+def test_with_on_child_exit_stop_a_dead_robot_ends_the_run(processes, tmp_path):
+    out = tmp_path / 'launch'
+    launched = _launch(processes, out, robots=2, particles=2, iterations=50,
+                       eval_seconds=30.0, on_child_exit='stop')
+    lines = []
+    assert _wait_for(launched, 'iteration 1/50', lines, 120), ''.join(lines)
+    robot = subprocess.run(['pgrep', '-P', str(launched.pid), '-f', '__ns:=/robot_1'],
+                           capture_output=True, text=True).stdout.split()
+    os.kill(int(robot[0]), signal.SIGKILL)
+    rest, _ = launched.communicate(timeout=120)      # it ends by itself
+    text = ''.join(lines) + rest
+    assert launched.returncode == 0, text
+    assert 'robot_1 exited with code -9: stopping the run' in text and 'respawning' not in text
+    assert text.count('has died') == 1 and not [b for b in BAD if b in text], text
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['status'] == 'child failed: robot_1 exited with code -9'
