@@ -8,10 +8,9 @@ Runs in the robot's namespace (robot_<i>), beside the robot node (docs/DRIVER.md
 Thin glue: the conversions are convert.py, collector.py and watchdog.py. Bad input is counted
 per reason (RejectionLog, /diagnostics) and dropped.
 """
-import signal
-
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
@@ -31,6 +30,7 @@ from .convert import WHEEL_JOINTS, check_twist, pick_wheels, range_to_proximity
 from .spec import SPEC, check
 from .watchdog import CommandWatchdog
 
+STOP_ACK_WAIT = 1.0   # [s] of wall time the last zero Twist may take to be acknowledged
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 
 
@@ -81,10 +81,6 @@ class DriverAdapter(Node):
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             f'driver_adapter: {ns}', ns, self.rejections.counts, self.rejections.write_errors,
             dict(self.counts, stops=self.watchdog.stops))])
-        # Ctrl-C / SIGTERM: the last zero Twist must go out while the middleware still takes
-        # it (rclpy's own handler invalidates the context first), then the spin ends
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._on_signal)
         self.get_logger().info(f'IR from {ir_topics[0]}..{ir_topics[-1]}, Twist to {cmd_topic}, '
                                f'wheels {left!r} / {right!r} of {js_topic}; cmd_timeout '
                                f'{cmd_timeout:g} s, step_timeout {step_timeout:g} s')
@@ -143,18 +139,17 @@ class DriverAdapter(Node):
         if self.watchdog.stop_due(self._now()):
             self.twist_pub.publish(Twist())
 
-    def _on_signal(self, signum, frame):
-        self.stop_motors()
-        self.context.try_shutdown()     # the spin ends, then the usual last writes (main)
-
     def stop_motors(self):
-        """One last zero Twist (on shutdown), if the middleware still takes it."""
+        """One last zero Twist (on shutdown), if the middleware still takes it, and a wait
+        (STOP_ACK_WAIT at most) until the driver has it: the process ends right after."""
         try:
             self.twist_pub.publish(Twist())
+            self.twist_pub.wait_for_all_acked(Duration(seconds=STOP_ACK_WAIT))
         except Exception:  # noqa: BLE001 - the context may be gone already
             pass
 
     def close(self):
+        # on Ctrl-C / SIGTERM too: run_node calls it while the context still takes the Twist
         self.stop_motors()
         self.rejections.close()
         self.writer.close()
