@@ -3,8 +3,8 @@
 Each robot carries 9 IR sensors on its body edge, in ds0..ds8 order (headings +129.2, +76.8, +42.9,
 +13.3, -13.3, -42.9, -76.8, -129.2, 180 degrees; 0 = forward, CCW positive).  A sensor casts a ray from
 its mounting point on the body edge, outward along its heading.  With ``d`` the distance from the
-sensor to the nearest obstacle along the ray (an arena wall or another active robot's contact
-circle, the foam bumper ring where one is fitted), the reading is one of two response curves:
+sensor to the nearest obstacle along the ray (an arena wall, a post of obstacles.py, or another
+active robot's contact circle, the foam bumper ring where one is fitted), the reading is one of two response curves:
 
 * ``linear`` (the paper's simulation, Sec. 3.1): ``r = 1 - d / ir_range`` (1.0 at 0 cm, 0.0 at and
   beyond the 10 cm range), plus uniform noise +-``ir_noise`` at maximum range shrinking linearly to
@@ -24,6 +24,8 @@ the same arena, ray/line against its 4 axis-aligned walls) for a batch of arenas
 from __future__ import annotations
 
 import numpy as np
+
+from .obstacles import ray_distances
 
 IR_MODELS = ('linear', 'khepera3')
 
@@ -68,9 +70,11 @@ class IrModel:
         self.k = self.headings.size
         self._not_self = ~np.eye(self.n, dtype=bool)
 
-    def distances(self, poses: np.ndarray, target_mask: np.ndarray) -> np.ndarray:
+    def distances(self, poses: np.ndarray, target_mask: np.ndarray,
+                  obstacles=None) -> np.ndarray:
         """Distance (m) from each sensor to the first obstacle along its ray, ``inf`` if none
-        within reach.  poses (A, n, 3) x, y, theta; target_mask (A, n) robots that can be seen.
+        within reach.  poses (A, n, 3) x, y, theta; target_mask (A, n) robots that can be seen;
+        obstacles: None or per arena an (m, 3) layout of posts (obstacles.py).
         Returns (A, n, k), clipped below at 0 (a sensor inside an obstacle reads d = 0)."""
         R, C = self.radius, self.contact
         ang = poses[..., 2:3] + self.headings                  # (A, n, k)
@@ -86,6 +90,10 @@ class IrModel:
             tx = np.fmax((self.size - ox) * ix, -ox * ix)
             ty = np.fmax((self.size - oy) * iy, -oy * iy)
         d = np.fmin(tx, ty)
+        if obstacles is not None:             # posts: the same ray casting as robots' circles
+            for a, layout in enumerate(obstacles):
+                if len(layout):
+                    d[a] = np.fmin(d[a], ray_distances(ox[a], oy[a], ux[a], uy[a], layout))
         # Other robots of the same arena: ray o + t u against circle (c, C).  w = c - o,
         # b = w.u, q = |w|^2 - C^2; first hit at t = b - sqrt(b^2 - q) when b^2 >= q and b > 0;
         # q < 0: the sensor is inside that circle -> t = 0.  Only pairs whose centres are within
@@ -114,11 +122,13 @@ class IrModel:
             d[ra, ri] = np.fmin(d[ra, ri], tmin)
         return np.maximum(d, 0.0)
 
-    def readings(self, poses: np.ndarray, target_mask: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def readings(self, poses: np.ndarray, target_mask: np.ndarray, u: np.ndarray,
+                 obstacles=None) -> np.ndarray:
         """Noisy normalised readings (A, n, k) in [0, 1], rounded through float32.
 
-        u (A, n, k): the noise draws, U[-1, 1] for ``linear``, N(0, 1) for ``khepera3``."""
-        d = self.distances(poses, target_mask)
+        u (A, n, k): the noise draws, U[-1, 1] for ``linear``, N(0, 1) for ``khepera3``;
+        obstacles: as distances()."""
+        d = self.distances(poses, target_mask, obstacles)
         if self.model == 'linear':
             r = np.maximum(1.0 - d / self.range, 0.0)          # d = inf -> 0
             r += self.noise * (1.0 - r) * u

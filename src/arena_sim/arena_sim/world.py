@@ -30,6 +30,10 @@ Model
   numbers never depend on the others): the headless engine runs many learning runs at once with
   it, vectorising everything but the physics.  ``World`` is the single arena (A = 1) with the
   per-arena API the simulator node uses.
+* Obstacles (``set_obstacles``, the changing arena of never-ending learning): static circular
+  posts (``obstacles.py``) with the walls' contact properties, seen by the IR rays like the walls;
+  a robot a new post lands on is moved to a random free pose, and random placement and
+  repositioning keep clear of them.  No post: the numbers are those of the plain arena.
 * Inactive robots are removed from the space, do not move, are invisible to the others' sensors,
   and read all-zero IR and zero wheel speeds.
 * Determinism: all randomness comes from the passed ``numpy.random.Generator`` (one per arena:
@@ -54,6 +58,7 @@ from dpso_common.config import ROBOTS
 from dpso_common.khepera import (AXLE_LENGTH, BODY_RADIUS, CONTROL_DT, DS_HEADINGS_DEG, MASS,
                                  MAX_WHEEL_SPEED, WHEEL_RADIUS)
 
+from . import obstacles as obst
 from .sensors import IR_MODELS, IrModel
 
 _EPS = np.finfo(np.float64).eps
@@ -131,7 +136,8 @@ class _Arena:
         s.damping = 1.0
         s.collision_slop = c.collision_slop
         s.collision_bias = c.collision_bias
-        mu = math.sqrt(c.contact_friction)     # pymunk multiplies the two shapes' coefficients
+        self.mu = mu = math.sqrt(c.contact_friction)   # pymunk multiplies the two coefficients
+        self.posts = []                        # static circles of the obstacles in force
         S, w = c.arena_size, 0.5               # walls: segments of radius w, inner face on the edge
         for a, b in (((-w, -w), (S + w, -w)), ((S + w, -w), (S + w, S + w)),
                      ((S + w, S + w), (-w, S + w)), ((-w, S + w), (-w, -w))):
@@ -236,6 +242,19 @@ class _Arena:
             self.set_arr[self.rob_row_of[i]] = 0.0
         return body.angle, body.position.x, body.position.y
 
+    def set_posts(self, layout):
+        """Replace the obstacles' static circles by those of layout (m, 3)."""
+        if self.posts:
+            self.space.remove(*self.posts)
+        self.posts = []
+        for x, y, r in layout:
+            post = pymunk.Circle(self.space.static_body, float(r), (float(x), float(y)))
+            post.elasticity = 0.0
+            post.friction = self.mu
+            self.posts.append(post)
+        if self.posts:
+            self.space.add(*self.posts)
+
     def set_active(self, i, active):
         body, shape, ctl, pivot, gear = self.parts[i]
         if active:
@@ -274,6 +293,8 @@ class Arenas:
         self._slip_draws = np.zeros((A, DRAW_BLOCK, n, 2))
         self._ir_calls = 0
         self.arenas = [_Arena(c) for _ in range(A)]
+        self._obstacles = [np.zeros((0, 3)) for _ in range(A)]   # (m, 3) posts per arena
+        self._any_obstacles = False
         if poses is None:
             for a in range(A):
                 self._place(a)
@@ -311,7 +332,8 @@ class Arenas:
                 self._ir_draws[a] = (g.uniform(-1.0, 1.0, size=shape) if self.cfg.ir_model ==
                                      'linear' else g.standard_normal(size=shape))
         self._ir_calls += 1
-        r = self.ir.readings(self._pose, self._active, self._ir_draws[:, j])
+        r = self.ir.readings(self._pose, self._active, self._ir_draws[:, j],
+                             self._obstacles if self._any_obstacles else None)
         r[~self._active] = 0.0
         return r
 
@@ -380,14 +402,15 @@ class Arenas:
         self._state[a, i, 3:] = 0.0
         self._active[a, i] = active
 
-    def _free_pose(self, others: np.ndarray, rng, max_tries: int = 10000):
+    def _free_pose(self, others: np.ndarray, rng, max_tries: int = 10000, posts=None):
         c = self.cfg
         lo = c.bumper_radius + c.placement_margin
         hi = c.arena_size - lo
         dmin2 = (2.0 * c.bumper_radius + c.placement_margin) ** 2
         for _ in range(max_tries):
             x, y = rng.uniform(lo, hi, size=2)
-            if others.size == 0 or np.min((others[:, 0] - x) ** 2 + (others[:, 1] - y) ** 2) >= dmin2:
+            if (others.size == 0 or np.min((others[:, 0] - x) ** 2 + (others[:, 1] - y) ** 2)
+                    >= dmin2) and (posts is None or not obst.overlapping(posts, [(x, y)], lo)[0]):
                 theta = float(wrap_angle(rng.uniform(-math.pi, math.pi)))
                 return float(x), float(y), theta
         raise RuntimeError('no free pose found; arena too crowded')
@@ -399,7 +422,8 @@ class Arenas:
     def _place(self, a):
         placed = []
         for i in np.flatnonzero(self._active[a]):
-            x, y, th = self._free_pose(np.asarray(placed).reshape(-1, 2), self.rngs[a])
+            x, y, th = self._free_pose(np.asarray(placed).reshape(-1, 2), self.rngs[a],
+                                       posts=self._posts(a))
             self._set_pose(a, int(i), x, y, th)
             placed.append((x, y))
 
@@ -413,7 +437,31 @@ class Arenas:
     def _teleport(self, a, i, rng=None):
         others = [j for j in np.flatnonzero(self._active[a]) if j != i]
         rng = self.rngs[a] if rng is None else rng
-        self._set_pose(a, i, *self._free_pose(self._pose[a, others, :2], rng))
+        self._set_pose(a, i, *self._free_pose(self._pose[a, others, :2], rng,
+                                              posts=self._posts(a)))
+
+    # ------------------------------------------------------------------ obstacles
+    def _posts(self, a):
+        return self._obstacles[a] if len(self._obstacles[a]) else None
+
+    def obstacles(self, a: int = 0) -> np.ndarray:
+        """(m, 3) posts of arena a: x [m], y [m], radius [m] (a copy)."""
+        return self._obstacles[a].copy()
+
+    def set_obstacles(self, a: int, layout, rng: np.random.Generator) -> list:
+        """Replace arena a's obstacles by layout (obstacles.check: ObstacleError, nothing
+        changed, if it does not fit).  Active robots the new posts overlap are moved, in id
+        order, to random free poses drawn from rng; returns their ids."""
+        layout = obst.check(layout, self.cfg.arena_size)
+        self.arenas[a].set_posts(layout)
+        self._obstacles[a] = layout
+        self._any_obstacles = any(len(x) for x in self._obstacles)
+        ids = np.flatnonzero(self._active[a])
+        hit = obst.overlapping(layout, self._pose[a, ids, :2], self.cfg.bumper_radius)
+        moved = [int(i) for i in ids[hit]]
+        for i in moved:
+            self._teleport(a, i, rng)
+        return moved
 
 
 class World(Arenas):
@@ -462,3 +510,9 @@ class World(Arenas):
 
     def teleport_random(self, i: int, rng=None) -> None:
         self._teleport(0, i, rng)
+
+    def obstacles(self) -> np.ndarray:
+        return super().obstacles(0)
+
+    def set_obstacles(self, layout, rng: np.random.Generator) -> list:
+        return super().set_obstacles(0, layout, rng)

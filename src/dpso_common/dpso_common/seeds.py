@@ -10,6 +10,8 @@ A run seed is an int, or a tuple of ints for derived runs (the final protocol's 
     relative positioning    [*seed, 98]     range/bearing noise (15 Hz rounds)
     teleport of robot r     [*seed, 100 + r] random repositions between evaluations
     start offsets           [*seed, 96]     loosely synchronised starts (no draw when spread is 0)
+    obstacle layouts        [*seed, 95]     where the continuous run's obstacles appear and move
+    obstacle displacements  [*seed, 94]     robots moved out of an obstacle placed on them
     report: power of claim  [97, crc32(id)] Monte Carlo resamples of the U test's power
 The world spawns two child streams of its own for IR noise and slip (arena_sim.world).
 """
@@ -22,6 +24,8 @@ RELPOS = 98
 TELEPORT_BASE = 100
 START = 96
 POWER = 97
+OBSTACLES = 95
+DISPLACE = 94
 
 
 def key(seed):
@@ -49,6 +53,14 @@ def relpos_rng(seed):
 
 def teleport_rng(seed, robot):
     return np.random.default_rng(key(seed) + [TELEPORT_BASE + int(robot)])
+
+
+def obstacle_rng(seed):
+    return np.random.default_rng(key(seed) + [OBSTACLES])
+
+
+def displace_rng(seed):
+    return np.random.default_rng(key(seed) + [DISPLACE])
 
 
 FINAL_TESTS = {'alone': 1, 'team': 2}

@@ -52,8 +52,9 @@ from relpos_emulator.model import RelPosConfig, exact, measure
 
 from dpso_robot import relpos_rounds as rounds
 
-from . import protocol
-from .spec import SYNC_SPREAD, TEST_SHUFFLE
+from . import continuous, protocol
+from .spec import (CONTINUOUS, FIXED_THROUGH, OBSTACLE_RADIUS, OBSTACLES, OBSTACLES_AT,
+                   OBSTACLES_MOVE_AT, SYNC_SPREAD, TEST_SHUFFLE)
 
 RELPOS_HZ = RELPOS_RATE.default
 NEIGHBOUR_RADII = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)   # Table 2: true counts recorded for each
@@ -71,7 +72,9 @@ _P = dict(robots=ROBOTS, particles=robot_spec.PARTICLES, iterations=robot_spec.I
           relpos_bearing_noise_deg=relpos_spec.RELPOS_BEARING_NOISE_DEG,
           ir_model=sim_spec.IR_MODEL, bumper_radius=sim_spec.BUMPER_RADIUS,
           sync_spread=SYNC_SPREAD, final_select_repeats=robot_spec.FINAL_SELECT_REPEATS,
-          final_test_repeats=robot_spec.FINAL_TEST_REPEATS, final_team_robots=ROBOTS, seed=SEED)
+          final_test_repeats=robot_spec.FINAL_TEST_REPEATS, final_team_robots=ROBOTS, seed=SEED,
+          continuous=CONTINUOUS, obstacles_at=OBSTACLES_AT, obstacles_move_at=OBSTACLES_MOVE_AT,
+          obstacles=OBSTACLES, obstacle_radius=OBSTACLE_RADIUS, fixed_through=FIXED_THROUGH)
 
 
 @dataclass
@@ -97,12 +100,35 @@ class RunConfig:
     final_team_robots: int = _P['final_team_robots'].default
     seed: int = _P['seed'].default
     record_positions: bool = False      # robot poses once per simulated second
+    # never-ending learning in a changing arena (continuous.py): continuous runs learn through
+    # the changes with no end protocol (final is False); fixed_through > 0 runs the end
+    # protocol's controller fixed through them. Neither: the arena never changes.
+    continuous: bool = _P['continuous'].default
+    obstacles_at: int = _P['obstacles_at'].default
+    obstacles_move_at: int = _P['obstacles_move_at'].default
+    obstacles: int = _P['obstacles'].default
+    obstacle_radius: float = _P['obstacle_radius'].default
+    fixed_through: int = _P['fixed_through'].default
 
     def __post_init__(self):
         """Every field checked against its Param (ConfigError, a ValueError)."""
         for name, p in _P.items():
             setattr(self, name, p.coerce(getattr(self, name)))
         check_team(self.robots, self.particles, self.neighborhood)
+        if self.continuous and self.fixed_through:
+            raise ValueError('continuous and fixed_through exclude each other')
+        if self.continuous:
+            self.final = False
+        if self.continuous or self.fixed_through:
+            continuous.check(asdict(self), self.iterations if self.continuous else
+                             self.fixed_through)
+
+    def arena_schedule(self):
+        """{iteration: obstacle layout} of a continuous or fixed_through run, else {}."""
+        if not (self.continuous or self.fixed_through):
+            return {}
+        return continuous.schedule(self.seed, self.obstacles_at, self.obstacles_move_at,
+                                   self.obstacles, self.obstacle_radius, self.bumper_radius)
 
     def world_config(self, robots=None):
         return WorldConfig(n_robots=self.robots if robots is None else robots,
@@ -264,6 +290,8 @@ class _Learning:
         self.cfg, self.agents, self.relpos, self.world, self.a = cfg, agents, relpos, world, a
         self.t0, self.progress = t0, progress
         self.history, self.evaluations, self.selection, self.done_iter = [], [], {}, {}
+        self.changes = (continuous.ArenaChanges(world, a, cfg.arena_schedule(), cfg.seed)
+                        if cfg.continuous else None)
 
     def record_iteration(self, k):
         cfg, n, world = self.cfg, self.cfg.robots, self.world
@@ -283,6 +311,8 @@ class _Learning:
             'sim_seconds': float(world.time),
             'wall_seconds': float(time.perf_counter() - self.t0),
         }))
+        if self.changes is not None:
+            self.changes.iteration_complete(k)
         if self.progress is not None:
             self.progress(k, cfg.iterations)
 
@@ -352,6 +382,9 @@ def run_batch(cfgs, progress=None):
                'sim_seconds': float(world.time), 'wall_seconds': learn_wall / A}
         if positions[a] is not None:
             out['positions'] = positions[a]
+        if cfg.continuous:
+            out['continuous'] = {'changes': run.changes.rows,
+                                 'iteration_means': protocol.evaluation_means(run.evaluations)}
         outs.append(out)
     finals = [c for c in cfgs if c.final]
     if finals:
@@ -378,10 +411,37 @@ def run_batch(cfgs, progress=None):
             outs[a]['final'] = protocol.final_result(weights[j], best[j], runs[a].selection,
                                                      alone[j], team[j])
             j += 1
+        for span in sorted({c.fixed_through for c in fc if c.fixed_through}):
+            idx = [j for j, c in enumerate(fc) if c.fixed_through == span]
+            res = evaluate_fixed_through([weights[j] for j in idx], [fc[j] for j in idx])
+            at = [a for a, c in enumerate(cfgs) if c.final]      # fc[j] is cfgs[at[j]]
+            for j, r in zip(idx, res):
+                outs[at[j]]['fixed_through'] = r
     total = time.perf_counter() - t0
     for out in outs:
         out['total_wall_seconds'] = total / A
     return outs
+
+
+def evaluate_fixed_through(weights, cfgs):
+    """The end protocol's controllers of cfgs (same robots, particles, fixed_through), kept
+    fixed on the team through each run's arena changes (continuous.py), with the run's own
+    seeds: per robot as many evaluations as a continuous run of fixed_through iterations.
+    Returns per config {'changes', 'iteration_means'}."""
+    c0 = cfgs[0]
+    per = c0.particles // c0.robots
+    repeats = per * protocol.evaluations_per_particle(c0.fixed_through)
+    hooks = []
+
+    def setup(world):
+        for a, c in enumerate(cfgs):
+            hooks.append(continuous.FixedThrough(continuous.ArenaChanges(
+                world, a, c.arena_schedule(), c.seed), c.robots, per))
+    evaluate_fixed_batch(weights, [c.seed for c in cfgs], c0.robots, repeats,
+                         shuffle=c0.shuffle, eval_seconds=c0.eval_seconds,
+                         shuffle_seconds=c0.shuffle_seconds, world_config=c0.world_config(),
+                         on_events=lambda a, ev: hooks[a].on_events(ev), setup=setup)
+    return [{'changes': h.changes.rows, 'iteration_means': h.iteration_means()} for h in hooks]
 
 
 def evaluate_fixed(weights, seed, n_robots, repeats, start_poses=None, shuffle='reposition',
@@ -401,9 +461,10 @@ def evaluate_fixed(weights, seed, n_robots, repeats, start_poses=None, shuffle='
 
 def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
                          shuffle='reposition', eval_seconds=30.0, shuffle_seconds=3.0,
-                         world_config=None, record_poses=False):
+                         world_config=None, record_poses=False, on_events=None, setup=None):
     """evaluate_fixed for several (weights, seed) pairs at once; each result is the one
-    evaluate_fixed gives alone."""
+    evaluate_fixed gives alone. on_events(a, events) sees each arena's evaluations as they
+    end; setup(world), if given, is called with the world before the first step."""
     acfg = AgentConfig(iterations=0, eval_seconds=eval_seconds, shuffle_seconds=shuffle_seconds,
                        shuffle=shuffle, final_repeats=0, max_speed=MAX_WHEEL_SPEED)
     wcfg = world_config or WorldConfig(n_robots=n_robots)
@@ -418,7 +479,9 @@ def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
     world = Arenas(wcfg, [seeds.world_rng(s) for s in seeds_], poses=poses)
     teleports = [[seeds.teleport_rng(s, r) for r in range(n_robots)] for s in seeds_]
     track = []
-    _simulate(scheds, world, teleports, wcfg.control_dt,
+    if setup is not None:
+        setup(world)
+    _simulate(scheds, world, teleports, wcfg.control_dt, on_events=on_events,
               on_step=(lambda w: track.append((w.time, w.poses()))) if record_poses else None)
     out = []
     for a in range(len(seeds_)):

@@ -54,6 +54,18 @@ def history_row(iteration, best_performances, positions=None):
             'diversity': None if positions is None else diversity(np.asarray(positions))}
 
 
+def evaluation_means(evaluations):
+    """[{'iteration', 'mean', 'count'}]: per learning iteration, the mean of the performances
+    of its evaluations (kinds new and best; evaluations: dicts with iteration, kind,
+    performance), the swarm's performance as it goes (never-ending learning)."""
+    by = {}
+    for e in evaluations:
+        if e['kind'] in ('new', 'best'):
+            by.setdefault(int(e['iteration']), []).append(float(e['performance']))
+    return [{'iteration': k, 'mean': float(np.mean(v)), 'count': len(v)}
+            for k, v in sorted(by.items())]
+
+
 def selected(selection_means):
     """The particle the final selection picks: the highest mean, ties to the lowest id."""
     return min(selection_means, key=lambda p: (-selection_means[p], p))

@@ -2,10 +2,13 @@
 (dpso_robot.spec, arena_sim.spec, relpos_emulator.spec) and the orchestrator's. One name per
 concept: a flag is its key with dashes (--final-select-repeats <-> final_select_repeats), and a
 node parameter of the same concept has the same name. check() holds the cross-key rules."""
+from arena_sim import obstacles as obst
 from arena_sim import spec as sim
 from dpso_common.config import OCCLUSION, ROBOTS, SEED, ConfigError, Param, Spec
 from dpso_robot import spec as robot
 from relpos_emulator import spec as relpos
+
+from . import continuous
 
 SYNC_SPREAD = Param('sync_spread', float, 0.0, 'robots start within this many s of each other '
                     "(seeds.start_offsets; the engine's real-robot stand-in: 2)", 's',
@@ -13,6 +16,22 @@ SYNC_SPREAD = Param('sync_spread', float, 0.0, 'robots start within this many s 
 
 TEST_SHUFFLE = Param('test_shuffle', str, '', "the engine's final tests' shuffle ('' = "
                      "shuffle's)", choices=('',) + robot.SHUFFLE.choices)
+
+# never-ending learning in a changing arena (continuous.py): scripts/run's and the engine's
+CONTINUOUS = Param('continuous', bool, False, 'never-ending learning (Sec. 7): no end protocol; '
+                   'obstacles appear at obstacles_at and move at obstacles_move_at')
+OBSTACLES_AT = Param('obstacles_at', int, 40, 'continuous: the iteration whose evaluations '
+                     'first see the obstacles', lo=1, hi=100000)
+OBSTACLES_MOVE_AT = Param('obstacles_move_at', int, 70, 'continuous: the iteration whose '
+                          'evaluations first see the obstacles moved', lo=1, hi=100000)
+OBSTACLES = Param('obstacles', int, 6, 'continuous: circular posts that appear (random '
+                  'places, seeds.obstacle_rng)', lo=1, hi=obst.MAX_OBSTACLES)
+OBSTACLE_RADIUS = Param('obstacle_radius', float, 0.1, 'continuous: radius of each post', 'm',
+                        lo=obst.MIN_RADIUS, hi=0.5)
+FIXED_THROUGH = Param('fixed_through', int, 0, "the engine's comparison: after the end "
+                      'protocol the selected controller runs fixed on the team through the '
+                      'arena changes for this many iteration-equivalents (0 = not)',
+                      lo=0, hi=100000)
 
 SPEC = Spec(
     ROBOTS.but(help='team size (the paper: 1, 2, 5 or 10)'),
@@ -41,12 +60,15 @@ SPEC = Spec(
     # the orchestrator needs no /clock every step: every 16 steps costs the lockstep less
     sim.CLOCK_EVERY.but(default=16),
     Param('record', bool, False, "record the run's topics to OUT/bag (MCAP, rosbag2 layout)"),
+    CONTINUOUS, OBSTACLES_AT, OBSTACLES_MOVE_AT, OBSTACLES, OBSTACLE_RADIUS,
 )
 
 
 def check(o):
     """scripts/run's cross-key rules (ConfigError)."""
     robot.check_team(o['robots'], o['particles'], o['neighborhood'])
+    if o['continuous']:
+        continuous.check(o, o['iterations'])
 
 
 BAG = Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<time>)')
