@@ -109,3 +109,12 @@ def test_schedule_layouts_keep_their_gaps():
     assert not np.array_equal(s[40], s[70])
     with pytest.raises(obst.ObstacleError, match='do not fit'):
         obst.random_layout(np.random.default_rng(0), 30, 0.5, 3.0, 0.1)
+
+
+def test_posts_that_leave_no_room_change_nothing():
+    w = world([(1.5, 1.5, 0.0), (0.5, 0.5, 0.0)])
+    p = w.poses()
+    grid = np.linspace(0.25, 2.75, 7)      # 49 posts that cover the whole floor
+    with pytest.raises(obst.ObstacleError, match='no free place'):
+        w.set_obstacles([(x, y, 0.25) for x in grid for y in grid], np.random.default_rng(0))
+    assert np.array_equal(w.poses(), p) and len(w.obstacles()) == 0

@@ -4,6 +4,7 @@ project(dpso_interfaces)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ParticleBest.msg"
@@ -14,7 +15,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TruePoses.msg"
   "srv/RandomizePose.srv"
   "srv/SetActive.srv"
-  DEPENDENCIES std_msgs
+  "srv/SetObstacles.srv"
+  DEPENDENCIES std_msgs builtin_interfaces
 )
 
 ament_export_dependencies(rosidl_default_runtime)

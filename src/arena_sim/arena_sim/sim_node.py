@@ -13,7 +13,9 @@ Per robot ``i`` (namespace ``robot_<i>``, relative names):
 Global: ``/clock`` (rosgraph_msgs/Clock, reliable keep last 10, which best-effort clock subscribers
 such as rclpy's TimeSource also match), ``/arena_sim/true_poses`` (dpso_interfaces/TruePoses,
 reliable keep last 10; for the relative-positioning emulator and monitoring only), services
-``/arena_sim/randomize_pose`` and ``/arena_sim/set_active``.
+``/arena_sim/randomize_pose``, ``/arena_sim/set_active`` and ``/arena_sim/set_obstacles``
+(the changing arena: circular posts, ``World.set_obstacles``; a bad layout is refused, counted
+as ``bad_obstacles`` and changes nothing).
 
 With ``wait_for_recorder`` (``scripts/run --record``) lockstep starts only once the bag recorder
 reports (latched ``/dpso_recorder/matched``) every sensor, pose, clock and cmd_vel stream matched.
@@ -62,10 +64,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from dpso_interfaces.msg import IrProximity, TruePoses
-from dpso_interfaces.srv import RandomizePose, SetActive
+from dpso_interfaces.srv import RandomizePose, SetActive, SetObstacles
 
 from .cdr_patch import Patcher
 from .lockstep import ACCEPTED, FUTURE, Lockstep
+from .obstacles import ObstacleError
 from .pose_file import PoseFileWriter
 from .spec import SPEC
 from .world import World, WorldConfig
@@ -110,6 +113,7 @@ class ArenaSim(Node):
                                ir_model=ir_model, bumper_radius=bumper)
         self.world = World(self.cfg, seeds.world_rng(seed))
         self.teleport_rngs = [seeds.teleport_rng(seed, i) for i in range(self.n)]
+        self.displace_rng = seeds.displace_rng(seed)
         self.dt_ns = int(round(dt * 1e9))
 
         n = self.n
@@ -169,6 +173,7 @@ class ArenaSim(Node):
         self.poses_pub = self.create_publisher(TruePoses, '/arena_sim/true_poses', POSES_QOS)
         self.create_service(RandomizePose, '/arena_sim/randomize_pose', self.on_randomize)
         self.create_service(SetActive, '/arena_sim/set_active', self.on_set_active)
+        self.create_service(SetObstacles, '/arena_sim/set_obstacles', self.on_set_obstacles)
 
         # Preallocated messages (fields are overwritten each step).
         self.ir_msgs = [IrProximity() for _ in range(n)]
@@ -451,6 +456,30 @@ class ArenaSim(Node):
                 self.start('every active robot answered')
             else:
                 self.try_advance()
+        return res
+
+
+    def on_set_obstacles(self, req, res):
+        """Replace the posts now, between two steps: the next step's readings see them."""
+        try:
+            if not len(req.x) == len(req.y) == len(req.radius):
+                raise ObstacleError('x, y and radius must have one entry per post')
+            layout = np.column_stack([np.asarray(req.x, dtype=float),
+                                      np.asarray(req.y, dtype=float),
+                                      np.asarray(req.radius, dtype=float)])
+            moved = self.world.set_obstacles(layout, self.displace_rng)
+        except ObstacleError as e:
+            self.rejections.count('bad_obstacles')
+            self.get_logger().warning(f'set_obstacles refused: {e}')
+            res.success, res.message = False, str(e)
+            return res
+        self.poses = self.world.poses()
+        res.success = True
+        res.message = f'{len(layout)} obstacle(s); robots moved out: {moved}'
+        res.stamp = ns_to_time(self.stamp_ns + self.dt_ns)
+        res.displaced = moved
+        self.get_logger().info(f'set_obstacles at sim time {self.world.time:.3f} s: '
+                               f'{res.message}')
         return res
 
 

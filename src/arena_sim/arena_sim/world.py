@@ -451,17 +451,29 @@ class Arenas:
     def set_obstacles(self, a: int, layout, rng: np.random.Generator) -> list:
         """Replace arena a's obstacles by layout (obstacles.check: ObstacleError, nothing
         changed, if it does not fit).  Active robots the new posts overlap are moved, in id
-        order, to random free poses drawn from rng; returns their ids."""
+        order, to random free poses drawn from rng; returns their ids.  ObstacleError, nothing
+        changed, when no free pose is left for one of them."""
         layout = obst.check(layout, self.cfg.arena_size)
-        self.arenas[a].set_posts(layout)
-        self._obstacles[a] = layout
-        self._any_obstacles = any(len(x) for x in self._obstacles)
+        before, poses = self._obstacles[a], self._pose[a].copy()
+        self._put_posts(a, layout)
         ids = np.flatnonzero(self._active[a])
         hit = obst.overlapping(layout, self._pose[a, ids, :2], self.cfg.bumper_radius)
         moved = [int(i) for i in ids[hit]]
-        for i in moved:
-            self._teleport(a, i, rng)
+        try:
+            for i in moved:
+                self._teleport(a, i, rng)
+        except RuntimeError:                   # no free place left: undo, change nothing
+            self._put_posts(a, before)
+            for i in moved:
+                self._set_pose(a, i, *poses[i])
+            raise obst.ObstacleError('no free place left for the robots the posts land on') \
+                from None
         return moved
+
+    def _put_posts(self, a, layout):
+        self.arenas[a].set_posts(layout)
+        self._obstacles[a] = layout
+        self._any_obstacles = any(len(x) for x in self._obstacles)
 
 
 class World(Arenas):

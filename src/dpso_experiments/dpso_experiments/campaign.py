@@ -40,11 +40,45 @@ def _conditions():
     # final tests of all three reposition between evaluations, so they measure alike
     c['sim_shuffle_random_walk'] = dict(shuffle='random_walk', test_shuffle='reposition')
     c['sim_shuffle_none'] = dict(shuffle='none', test_shuffle='reposition')
+    c.update(_continuous_conditions())
     c['real_lbest'] = dict(neighborhood='lbest', **real)
     c['real_model_a'] = dict(neighborhood='model_a', **real)
     for r in REAL_RANGES:
         c[f'real_model_b_r{r}'] = dict(neighborhood='model_b', radius=r, **real)
     return c
+
+
+# ----------------------------------------------------------------------------- continuous
+# beyond the paper (Sec. 7): never-ending learning in a changing arena (continuous.py). The
+# learning swarm runs twice the campaign's iterations with no end protocol; the comparison is
+# sim_team10_lbest's run (the same seed, identical numbers) whose selected controller then runs
+# fixed through the same changes. The schedule scales with --iterations K: obstacles appear at
+# 0.8 K and move at 1.4 K (K = 50: 100 iterations, 40 and 70).
+CONTINUOUS = ('sim_continuous_learning', 'sim_continuous_fixed')
+SPAN, APPEAR, MOVE = 2.0, 0.8, 1.4
+
+
+def _continuous_conditions():
+    return {'sim_continuous_learning': dict(continuous=True),
+            'sim_continuous_fixed': dict()}
+
+
+def continuous_schedule(iterations):
+    """(span, obstacles_at, obstacles_move_at) of the continuous conditions at K iterations."""
+    k = int(iterations)
+    span = max(2, round(SPAN * k))
+    at = min(max(1, round(APPEAR * k)), span - 1)
+    return span, at, min(max(at + 1, round(MOVE * k)), span)
+
+
+def _continuous_config(condition, kw, opts):
+    span, at, move = continuous_schedule(opts['iterations'])
+    kw.update(obstacles_at=at, obstacles_move_at=move)
+    if condition == 'sim_continuous_learning':
+        kw['iterations'] = span
+    else:
+        kw['fixed_through'] = span
+    return kw
 
 
 CONDITIONS = _conditions()
@@ -57,9 +91,10 @@ EXPERIMENTS = {
     'neighbours': [f'sim_model_b_r{r}' for r in RANGES],
     'real-robot': ['real_lbest', 'real_model_a'] + [f'real_model_b_r{r}' for r in REAL_RANGES],
     'shuffle': ['sim_team10_lbest', 'sim_shuffle_random_walk', 'sim_shuffle_none'],
+    'continuous': list(CONTINUOUS),
 }
 ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 'neighbours',
-         'real-robot', 'shuffle']
+         'real-robot', 'shuffle', 'continuous']
 EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
 
 def is_real(condition):
@@ -78,6 +113,8 @@ def run_config(condition, seed, opts):
               shuffle_seconds=opts['shuffle_seconds'],
               final_select_repeats=opts['select_repeats'],
               final_test_repeats=opts['final_test_repeats'])
+    if condition in CONTINUOUS:
+        kw = _continuous_config(condition, kw, opts)
     return RunConfig(**kw)
 
 
@@ -131,7 +168,7 @@ def _task(args):
 def _cost(condition, opts):
     c = CONDITIONS[condition]
     robots = c.get('robots', ROBOTS.default)
-    return (10 // robots) * (1.0 + 0.1 * robots)
+    return (10 // robots) * (1.0 + 0.1 * robots) * (2.0 if condition in CONTINUOUS else 1.0)
 
 
 def _raise_interrupt(*_):

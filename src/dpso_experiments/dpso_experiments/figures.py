@@ -88,8 +88,9 @@ def bar_figure(path, labels, means, sems, xlabel, title, groups=None):
     plt.close(fig)
 
 
-def curve_figure(path, curves, ylabel, title, hline=None):
-    """curves {label: (runs, iterations+1) array}: mean across runs with standard-error band."""
+def curve_figure(path, curves, ylabel, title, hline=None, marks=()):
+    """curves {label: (runs, iterations+1) array}: mean across runs with standard-error band;
+    marks: (iteration, text) pairs drawn as dashed vertical lines."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
     styles = ['-', '--', ':', '-.']
@@ -101,6 +102,10 @@ def curve_figure(path, curves, ylabel, title, hline=None):
         ax.fill_between(it, m - s, m + s, color='0.8', alpha=0.6, linewidth=0)
     if hline is not None:
         ax.axhline(hline, color='0.5', linewidth=0.8)
+    for x, text in marks:
+        ax.axvline(x, color='0.4', linestyle='--', linewidth=0.8)
+        ax.annotate(text, (x, 1.0), xycoords=('data', 'axes fraction'), xytext=(2, -10),
+                    textcoords='offset points', fontsize=7, color='0.3')
     from matplotlib.ticker import MaxNLocator
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel('Iteration')

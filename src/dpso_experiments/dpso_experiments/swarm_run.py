@@ -21,7 +21,9 @@ from dpso_robot.agent import selection_means
 from dpso_robot.signing import provision_run
 from dpso_common.spin import make_executor
 
-from . import pose_log, protocol, trajectories
+from dpso_interfaces.srv import SetObstacles
+
+from . import continuous, pose_log, protocol, trajectories
 from .monitor import SwarmMonitor
 from .plots import plot_history
 from .processes import ProcessGroup
@@ -72,6 +74,13 @@ class SwarmRun:
         # signed swarm messages: a key pair per robot and a nonce, new for every run
         self.key_dir = os.path.join(self.out, 'keys')
         self.run_nonce = provision_run(self.key_dir, opts.robots)
+        # --continuous: no end protocol; the arena changes (continuous.py) land when the
+        # monitor has every best of the iteration before (the start of its exchange window)
+        self.skip_end = opts.skip_final or opts.continuous
+        self.arena_plan = continuous.schedule(
+            opts.seed, opts.obstacles_at, opts.obstacles_move_at, opts.obstacles,
+            opts.obstacle_radius, opts.bumper_radius) if opts.continuous else {}
+        self.changes, self.change_calls = [], {}
 
     def _write_pids(self):
         """out/pids.json: {child name: pid (= its process group)} of the children running now,
@@ -112,7 +121,7 @@ class SwarmRun:
                       iterations=o.iterations, eval_seconds=o.eval_seconds,
                       shuffle_seconds=o.shuffle_seconds, shuffle=o.shuffle,
                       neighborhood=o.neighborhood, radius=o.radius, seed=o.seed,
-                      final_select_repeats=0 if o.skip_final else o.final_select_repeats,
+                      final_select_repeats=0 if self.skip_end else o.final_select_repeats,
                       use_sim_time=True, key_dir=self.key_dir,   # nonce: in its keyring
                       # lockstep: wait for what a segment end needs (the engine's numbers)
                       lockstep_wait=LOCKSTEP_WAIT if o.mode == 'lockstep' else 0.0)
@@ -125,7 +134,7 @@ class SwarmRun:
                          + ['-r', f'__ns:=/robot_{r}'])
 
     # --- waiting ----------------------------------------------------------------------
-    def wait(self, done, progress, robot_names):
+    def wait(self, done, progress, robot_names, on_check=None):
         """Spin the monitor until done(); handle children that exit: with --on-child-exit
         restart every child (robots, arena_sim, relpos_emulator) is started again with the same
         arguments (a robot resumes from its checkpoint, the simulator starts again at sim time
@@ -144,6 +153,8 @@ class SwarmRun:
                 self.executor.spin_once(timeout_sec=0.0)
                 if m.callbacks == before:
                     break
+            if on_check is not None:
+                on_check()
             if done():
                 return
             if time.monotonic() - shown > 0.5:
@@ -167,9 +178,39 @@ class SwarmRun:
                                       f'(log: {self.procs.children[name].log_path})')
 
     # --- phases ----------------------------------------------------------------------
+    def land_changes(self):
+        """--continuous: ask the simulator for each change whose previous iteration the monitor
+        has complete (once; the answer says when it landed and whom it moved)."""
+        if not self.arena_plan:
+            return
+        if not hasattr(self, 'obstacle_client'):
+            self.obstacle_client = self.monitor.create_client(SetObstacles,
+                                                              '/arena_sim/set_obstacles')
+        complete = {h['iteration'] for h in self.monitor.history()}
+        for j, layout in sorted(self.arena_plan.items()):
+            if j in self.change_calls or j - 1 not in complete:
+                continue
+            if not self.obstacle_client.service_is_ready():
+                return
+            req = SetObstacles.Request(x=[float(v) for v in layout[:, 0]],
+                                       y=[float(v) for v in layout[:, 1]],
+                                       radius=[float(v) for v in layout[:, 2]])
+            self.change_calls[j] = self.obstacle_client.call_async(req)
+            tqdm.write(f'iteration {j}: obstacles {"appear" if not self.changes else "move"}')
+        for j, fut in list(self.change_calls.items()):
+            if fut is not None and fut.done():
+                res = fut.result()
+                if not res.success:
+                    raise ChildFailed(f'arena_sim refused the obstacles of iteration {j}: '
+                                      f'{res.message}')
+                self.changes.append(continuous.change_row(
+                    j, res.stamp.sec + res.stamp.nanosec * 1e-9, self.arena_plan[j],
+                    res.displaced))
+                self.change_calls[j] = None
+
     def learn(self):
         o = self.o
-        final = 0 if o.skip_final else o.final_select_repeats
+        final = 0 if self.skip_end else o.final_select_repeats
         total = sum(protocol.evaluation_plan(o.robots, o.particles, o.iterations, final))
         self.start_sim(o.robots)
         if o.neighborhood != 'lbest':      # lbest never uses relative positions: no emulator
@@ -198,7 +239,7 @@ class SwarmRun:
                 finished.append(time.monotonic())
             complete = len(m.bests.get(o.iterations, {})) >= o.particles
             return complete or time.monotonic() - finished[0] > LAST_BESTS_GRACE
-        self.wait(done, progress, names)
+        self.wait(done, progress, names, self.land_changes)
         bar.close()
         self.procs.stop()
 
@@ -248,7 +289,7 @@ class SwarmRun:
         # our handlers, not rclpy's: Ctrl-C must stop the children and still write the outputs
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         o = self.o
-        final = 0 if o.skip_final else o.final_select_repeats
+        final = 0 if self.skip_end else o.final_select_repeats
         per_robot = max(protocol.evaluation_plan(o.robots, o.particles, o.iterations, final))
         self.monitor = SwarmMonitor(o.robots, o.particles, iterations=o.iterations,
                                     key_dir=self.key_dir, run_nonce=self.run_nonce,
@@ -262,7 +303,7 @@ class SwarmRun:
             if self.o.record:
                 self.start_recorder()
             self.learn()
-            if not self.o.skip_final:
+            if not self.skip_end:
                 final = self.final_protocol()
         except (KeyboardInterrupt, ExternalShutdownException):
             code, status = 130, 'interrupted'
@@ -320,6 +361,25 @@ class SwarmRun:
         except Exception as e:  # noqa: BLE001 - pictures must not cost the run its results
             tqdm.write(f'trajectories not drawn: {e!r}')
 
+    def write_continuous(self, hist):
+        """--continuous: per iteration the mean of its evaluations and of the particles'
+        personal bests, and how many arena changes it saw (summary.json "continuous",
+        continuous.csv)."""
+        means = protocol.evaluation_means([e for e in self.monitor.evaluations
+                                           if e['phase'] == 'learn'])
+        bests = {h['iteration']: h['mean'] for h in hist}
+        landed = sorted(self.changes, key=lambda c: c['iteration'])
+        with open(os.path.join(self.out, 'continuous.csv'), 'w', newline='') as f:
+            w = csv.writer(f)
+            w.writerow(['iteration', 'evaluations_mean', 'evaluations', 'bests_mean',
+                        'changes_landed'])
+            for row in means:
+                k = row['iteration']
+                w.writerow([k, repr(row['mean']), row['count'],
+                            repr(bests[k]) if k in bests else '',
+                            sum(1 for c in landed if c['iteration'] <= k)])
+        return {'changes': landed, 'iteration_means': means}
+
     def _on_sigint(self, *_):
         self.interrupted = True
 
@@ -371,6 +431,8 @@ class SwarmRun:
         summary.update(self._timing())
         if final is not None:
             summary['best_weights'] = final['best_weights']
+        if o.continuous:
+            summary['continuous'] = self.write_continuous(hist)
         with open(os.path.join(self.out, 'summary.json'), 'w') as f:
             json.dump(summary, f, indent=1)
         with open(os.path.join(self.out, 'evaluations.csv'), 'w', newline='') as f:
