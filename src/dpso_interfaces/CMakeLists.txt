@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LearningStatus.msg"
   "msg/EvaluationRecord.msg"
   "msg/TruePoses.msg"
+  "msg/Obstacles.msg"
   "srv/RandomizePose.srv"
   "srv/SetActive.srv"
   "srv/SetObstacles.srv"

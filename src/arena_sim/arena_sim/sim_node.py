@@ -14,11 +14,14 @@ Global: ``/clock`` (rosgraph_msgs/Clock, reliable keep last 10, which best-effor
 such as rclpy's TimeSource also match), ``/arena_sim/true_poses`` (dpso_interfaces/TruePoses,
 reliable keep last 10; for the relative-positioning emulator and monitoring only), services
 ``/arena_sim/randomize_pose``, ``/arena_sim/set_active`` and ``/arena_sim/set_obstacles``
-(the changing arena: circular posts, ``World.set_obstacles``; a bad layout is refused, counted
-as ``bad_obstacles`` and changes nothing).
+(the changing arena: circular posts, ``World.set_obstacles``, landed after the step the request
+names, before the repositions and the step, as the engine does; a bad layout is refused,
+counted as ``bad_obstacles`` and changes nothing); ``/arena_sim/obstacles`` (latched) says
+which posts stand since when.
 
 With ``wait_for_recorder`` (``scripts/run --record``) lockstep starts only once the bag recorder
-reports (latched ``/dpso_recorder/matched``) every sensor, pose, clock and cmd_vel stream matched.
+reports (latched ``/dpso_recorder/matched``) every sensor, pose, clock and cmd_vel stream matched;
+with ``wait_for_obstacles`` N (``scripts/run --continuous``), once N set_obstacles requests came.
 
 Modes
 -----
@@ -63,12 +66,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from dpso_interfaces.msg import IrProximity, TruePoses
+from dpso_interfaces.msg import IrProximity, Obstacles, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive, SetObstacles
 
 from .cdr_patch import Patcher
 from .lockstep import ACCEPTED, FUTURE, Lockstep
-from .obstacles import ObstacleError
+from .obstacles import ObstacleError, check as check_obstacles
 from .pose_file import PoseFileWriter
 from .spec import SPEC
 from .world import World, WorldConfig
@@ -77,6 +80,8 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # true poses: a deep history, so that an emulator that falls behind the lockstep for a moment
 # loses no step (a lost step is a lost relative-positioning round)
 POSES_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
+                     durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 WHEEL_JOINTS = ['left_wheel_joint', 'right_wheel_joint']
 REPUBLISH_PERIOD = 0.5      # wall s between re-publications while paused
 STARTUP_REPUBLISH = 0.1     # wall s between re-publications of step 0 (a robot that has just
@@ -102,6 +107,7 @@ class ArenaSim(Node):
         self.clock_every, self.poses_every = p['clock_every'], p['poses_every']
         self.max_steps, self.log_every = p['max_steps'], p['log_every']
         self.wait_for_recorder = p['wait_for_recorder']
+        self.wait_for_obstacles, self.obstacle_requests = p['wait_for_obstacles'], 0
         arena, slip, ir_noise, dt = p['arena_size'], p['slip_noise'], p['ir_noise'], p['control_dt']
         substeps, ir_model, bumper = p['substeps'], p['ir_model'], p['bumper_radius']
         rtf, rej_file, pose_log = p['realtime_factor'], p['rejections_file'], p['pose_log']
@@ -120,6 +126,7 @@ class ArenaSim(Node):
         self.cmd = np.zeros((n, 2))                 # latest wheel command [m/s]
         self.invalid_commands = 0
         self.pending_teleports = set()
+        self.pending_obstacles = []                 # (stamp ns, layout), in stamp order
         # non_finite_cmd_vel, future_cmd_vel (stale commands are counted apart: they are normal
         # after a step_timeout)
         self.writer = BackgroundWriter()                    # files: off the stepping path
@@ -174,6 +181,7 @@ class ArenaSim(Node):
         self.create_service(RandomizePose, '/arena_sim/randomize_pose', self.on_randomize)
         self.create_service(SetActive, '/arena_sim/set_active', self.on_set_active)
         self.create_service(SetObstacles, '/arena_sim/set_obstacles', self.on_set_obstacles)
+        self.obstacles_pub = self.create_publisher(Obstacles, '/arena_sim/obstacles', LATCHED)
 
         # Preallocated messages (fields are overwritten each step).
         self.ir_msgs = [IrProximity() for _ in range(n)]
@@ -192,6 +200,7 @@ class ArenaSim(Node):
         self.js_listened = [True] * n   # joint_states subscribed (refresh_listeners)
         self.sense()            # step 0's readings, computed once (re-publishing sends the same)
         self.publish_step(force=True)
+        self.publish_obstacles()
         self.create_timer(REPUBLISH_PERIOD, self.refresh_listeners)
         self.lock = Lockstep(n, self.step_timeout, self.startup_timeout, time.monotonic(),
                              STARTUP_REPUBLISH, REPUBLISH_PERIOD,
@@ -290,6 +299,7 @@ class ArenaSim(Node):
             return
         cmd = self.cmd.copy()
         cmd[~self.lock.live] = 0.0        # silent robots are treated as stopped
+        self.apply_obstacles()            # the engine's order: posts, repositions, step
         self.apply_teleports()
         self.world.step(cmd)
         self.sense()
@@ -351,11 +361,14 @@ class ArenaSim(Node):
             self.get_logger().info(f'robot_{i} answers again; waiting for it again')
         if not self.lock.started:
             if self.lock.everyone_answered(self.active):
-                if self.recorder_ready():
-                    self.start('every robot answered')
-                else:
+                if not self.recorder_ready():
                     self.get_logger().info('every robot answered; waiting for the recorder',
                                            throttle_duration_sec=2.0)
+                elif self.obstacle_requests < self.wait_for_obstacles:
+                    self.get_logger().info('every robot answered; waiting for the obstacles',
+                                           throttle_duration_sec=2.0)
+                else:
+                    self.start('every robot answered')
             return
         self.try_advance()
 
@@ -460,27 +473,47 @@ class ArenaSim(Node):
 
 
     def on_set_obstacles(self, req, res):
-        """Replace the posts now, between two steps: the next step's readings see them."""
+        """Check the posts now; land them in advance() after the step req.stamp names."""
         try:
             if not len(req.x) == len(req.y) == len(req.radius):
                 raise ObstacleError('x, y and radius must have one entry per post')
-            layout = np.column_stack([np.asarray(req.x, dtype=float),
-                                      np.asarray(req.y, dtype=float),
-                                      np.asarray(req.radius, dtype=float)])
-            moved = self.world.set_obstacles(layout, self.displace_rng)
+            layout = check_obstacles(np.column_stack([
+                np.asarray(req.x, dtype=float), np.asarray(req.y, dtype=float),
+                np.asarray(req.radius, dtype=float)]), self.cfg.arena_size)
         except ObstacleError as e:
             self.rejections.count('bad_obstacles')
             self.get_logger().warning(f'set_obstacles refused: {e}')
             res.success, res.message = False, str(e)
             return res
-        self.poses = self.world.poses()
+        self.pending_obstacles.append((time_to_ns(req.stamp), layout))
+        self.pending_obstacles.sort(key=lambda p: p[0])
+        self.obstacle_requests += 1
         res.success = True
-        res.message = f'{len(layout)} obstacle(s); robots moved out: {moved}'
-        res.stamp = ns_to_time(self.stamp_ns + self.dt_ns)
-        res.displaced = moved
-        self.get_logger().info(f'set_obstacles at sim time {self.world.time:.3f} s: '
-                               f'{res.message}')
+        res.message = f'{len(layout)} obstacle(s) after the step at {time_to_ns(req.stamp)} ns'
         return res
+
+    def apply_obstacles(self):
+        """The changes due at this step (stamped at or before it), in stamp order."""
+        while self.pending_obstacles and self.pending_obstacles[0][0] <= self.stamp_ns:
+            _, layout = self.pending_obstacles.pop(0)
+            try:
+                moved = self.world.set_obstacles(layout, self.displace_rng)
+            except ObstacleError as e:           # no room for a robot it lands on
+                self.rejections.count('bad_obstacles')
+                self.get_logger().warning(f'set_obstacles failed: {e}')
+                continue
+            self.publish_obstacles(moved)
+            self.get_logger().info(f'obstacles at sim time {self.world.time:.3f} s: '
+                                   f'{len(layout)} post(s); robots moved out: {moved}')
+
+    def publish_obstacles(self, moved=()):
+        o = self.world.obstacles()
+        m = Obstacles()
+        m.header.stamp = self.stamp
+        m.header.frame_id = 'arena'
+        m.x, m.y, m.radius = (array.array('d', o[:, c].tobytes()) for c in range(3))
+        m.displaced = array.array('H', [int(i) for i in moved])
+        self.obstacles_pub.publish(m)
 
 
 def main(args=None):

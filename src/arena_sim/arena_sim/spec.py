@@ -41,6 +41,9 @@ SPEC = Spec(
           lo=1, hi=10**9),
     Param('wait_for_recorder', bool, False, 'lockstep: start stepping only once the bag '
           'recorder (dpso_experiments recorder) has matched every stream of the run'),
+    Param('wait_for_obstacles', int, 0, 'lockstep: start stepping only once this many '
+          'set_obstacles requests were accepted (scripts/run --continuous: its changes)',
+          lo=0, hi=1000),
     REJECTIONS_FILE.but(help='JSON file of rejected cmd_vel counts per reason ("" = none)'),
     Param('tap', str, '', 'file recording what this node publishes and receives, as CDR '
           '(dpso_common.tap; scripts/run --record merges it into the bag; "" = none)'),

@@ -1,20 +1,20 @@
 """Never-ending learning in a changing arena (paper Sec. 7; Pugh & Martinoli 2008): the
-schedule of the arena's changes and when they land, one implementation for the headless
-engine (engine.py) and scripts/run --continuous (swarm_run.py). No ROS.
+schedule of the arena's changes and the step they land at, one implementation for the
+headless engine (engine.py) and scripts/run --continuous (swarm_run.py, through the
+simulator's set_obstacles service). No ROS.
 
 The schedule: `obstacles` posts of `obstacle_radius` appear at iteration `obstacles_at` and
 all move to new places at `obstacles_move_at` (both layouts drawn at the start from
 seeds.obstacle_rng(seed), at least GAP_ROBOTS robot diameters from the walls and from each
-other). A change "at iteration j" lands when iteration j - 1 is complete, every particle's
-best of it known: the start of its exchange window, so the evaluations of iteration j and
-later all see it. Robots a new post lands on are moved out (seeds.displace_rng(seed)).
+other). A change "at iteration j" lands where iteration j - 1's exchange window opens
+(landing_steps), so the evaluations of iteration j and later all see it. Robots a new post
+lands on are moved out (seeds.displace_rng(seed)).
 
 A controller kept fixed through the same change (the engine's `fixed_through`) is evaluated
 as often as a learning run evaluates each particle, each evaluation followed by the same
 shuffle, so its evaluations line up with the learning run's in simulated time: a robot's
-evaluation e (0-based) belongs to iteration-equivalent `iteration_of(e)`, and the change at j
-lands when every robot has finished the last evaluation of iteration-equivalent j - 1, where
-the learning run's exchange window of iteration j - 1 opens.
+evaluation e (0-based) belongs to iteration-equivalent `iteration_of(e)`, and the changes land
+at the same steps.
 """
 import numpy as np
 
@@ -22,6 +22,7 @@ from arena_sim import obstacles as obst
 from arena_sim.world import WorldConfig
 from dpso_common import seeds
 from dpso_common.config import ConfigError
+from dpso_robot.agent import segment_steps
 
 GAP_ROBOTS = 2          # free space between posts and walls, in robot (bumper) diameters
 
@@ -54,14 +55,6 @@ def iteration_of(evaluation, per_robot=1):
     return 0 if e < p else (e - p) // (2 * p) + 1
 
 
-def completes(evaluation, per_robot=1):
-    """The iteration a robot's evaluation e is the last one of, or None."""
-    n, p = int(evaluation) + 1, int(per_robot)
-    if n % p or (n // p - 1) % 2:
-        return None
-    return (n // p - 1) // 2
-
-
 def change_row(iteration, sim_seconds, layout, displaced):
     """One landed change, as summary.json and the run files keep it."""
     return {'iteration': int(iteration), 'sim_seconds': float(sim_seconds),
@@ -69,47 +62,42 @@ def change_row(iteration, sim_seconds, layout, displaced):
             'displaced': [int(i) for i in displaced]}
 
 
-class ArenaChanges:
-    """Lands one run's schedule in arena `a` of an Arenas (the engine's side)."""
+def landing_steps(plan, per_robot, eval_seconds, shuffle_seconds, dt, start_steps=(0,)):
+    """{iteration j: control step k} of each change of plan: the step whose readings end the
+    last evaluation of iteration j - 1 for the last robot to get there (the robots' first
+    readings start_steps; each robot carries per_robot particles). The change lands once
+    those readings are scored and before the world steps on (the engine's order and the
+    simulator's), so every evaluation of iteration j sees it."""
+    ev, sh = segment_steps(eval_seconds, dt), segment_steps(shuffle_seconds, dt)
+    out = {}
+    for j in plan:
+        e = int(per_robot) * (1 + 2 * (int(j) - 1))       # evaluations before the window
+        out[int(j)] = max(start_steps) + e * ev + (e - 1) * sh
+    return out
 
-    def __init__(self, world, a, plan, seed):
-        self.world, self.a, self.plan = world, a, dict(plan)
+
+class ArenaChanges:
+    """Lands one run's schedule in arena `a` of an Arenas (the engine's side): tick() once per
+    control step, after the step's readings are scored (engine._simulate's on_step)."""
+
+    def __init__(self, world, a, plan, seed, steps):
+        self.world, self.a, self.plan, self.steps = world, a, dict(plan), dict(steps)
+        self.at = {k: j for j, k in self.steps.items()}
         self.rng = seeds.displace_rng(seed)
         self.rows = []
 
-    def iteration_complete(self, k):
-        """Iteration k is complete: land the change scheduled at k + 1, if any."""
-        layout = self.plan.get(k + 1)
-        if layout is not None:
+    def tick(self):
+        j = self.at.get(self.world.step_count)
+        if j is not None:
+            layout = self.plan[j]
             moved = self.world.set_obstacles(self.a, layout, self.rng)
-            self.rows.append(change_row(k + 1, self.world.time, layout, moved))
+            self.rows.append(change_row(j, self.world.time, layout, moved))
 
 
-class FixedThrough:
-    """Counts a fixed controller's evaluations in arena `a` and lands the schedule where the
-    learning run's exchange windows open (module doc); per-iteration means at the end."""
-
-    def __init__(self, changes, robots, per_robot=1):
-        self.changes, self.robots, self.per_robot = changes, robots, per_robot
-        self.scores = [[] for _ in range(robots)]
-        self._done = 0                      # evaluations every robot has finished
-
-    def on_events(self, events):
-        for i, e in events:
-            if e.kind == 'evaluated':
-                self.scores[i].append(float(e.data['score']))
-        done = min(len(s) for s in self.scores)
-        while self._done < done:
-            self._done += 1
-            k = completes(self._done - 1, self.per_robot)   # finished by everyone
-            if k is not None:
-                self.changes.iteration_complete(k)
-
-    def iteration_means(self):
-        """[{'iteration', 'mean'}]: the mean over robots of each iteration-equivalent's
-        evaluations."""
-        by = {}
-        for s in self.scores:
-            for e, x in enumerate(s):
-                by.setdefault(iteration_of(e, self.per_robot), []).append(x)
-        return [{'iteration': k, 'mean': float(np.mean(v))} for k, v in sorted(by.items())]
+def fixed_iteration_means(scores, per_robot=1):
+    """[{'iteration', 'mean'}] of a fixed controller's scores (repeats x robots): the mean over
+    robots of each iteration-equivalent's evaluations (iteration_of)."""
+    by = {}
+    for e, row in enumerate(np.asarray(scores, dtype=float)):
+        by.setdefault(iteration_of(e, per_robot), []).extend(row.tolist())
+    return [{'iteration': k, 'mean': float(np.mean(v))} for k, v in sorted(by.items())]

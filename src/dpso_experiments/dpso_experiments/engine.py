@@ -290,8 +290,7 @@ class _Learning:
         self.cfg, self.agents, self.relpos, self.world, self.a = cfg, agents, relpos, world, a
         self.t0, self.progress = t0, progress
         self.history, self.evaluations, self.selection, self.done_iter = [], [], {}, {}
-        self.changes = (continuous.ArenaChanges(world, a, cfg.arena_schedule(), cfg.seed)
-                        if cfg.continuous else None)
+        self.changes = arena_changes(cfg, world, a) if cfg.continuous else None
 
     def record_iteration(self, k):
         cfg, n, world = self.cfg, self.cfg.robots, self.world
@@ -311,8 +310,6 @@ class _Learning:
             'sim_seconds': float(world.time),
             'wall_seconds': float(time.perf_counter() - self.t0),
         }))
-        if self.changes is not None:
-            self.changes.iteration_complete(k)
         if self.progress is not None:
             self.progress(k, cfg.iterations)
 
@@ -335,6 +332,23 @@ class _Learning:
                     self.record_iteration(k)
             elif e.kind == 'selected':
                 self.selection.update(e.data['means'])
+
+
+def arena_changes(cfg, world, a):
+    """A continuous or fixed_through run's schedule, landed in arena a of world."""
+    plan = cfg.arena_schedule()
+    starts = start_readings(seeds.start_offsets(cfg.seed, cfg.robots, cfg.sync_spread))
+    steps = continuous.landing_steps(plan, cfg.particles // cfg.robots, cfg.eval_seconds,
+                                     cfg.shuffle_seconds, world.cfg.control_dt, starts)
+    return continuous.ArenaChanges(world, a, plan, cfg.seed, steps)
+
+
+def _ticks(changes):
+    """_simulate's on_step for the arena changes of a batch (None when there are none)."""
+    live = [c for c in changes if c is not None]
+    if not live:
+        return None
+    return lambda world: [c.tick() for c in live]
 
 
 def _batch_key(cfg):
@@ -374,7 +388,8 @@ def run_batch(cfgs, progress=None):
     positions = [[] if c.record_positions else None for c in cfgs]
     _simulate(schedules, world, teleports, dt, [r.relpos for r in runs],
               lambda a, ev: runs[a].on_events(ev),
-              positions if any(p is not None for p in positions) else None, start)
+              positions if any(p is not None for p in positions) else None, start,
+              _ticks([r.changes for r in runs]))
     learn_wall = time.perf_counter() - t0
     outs = []
     for a, (cfg, run) in enumerate(zip(cfgs, runs)):
@@ -426,22 +441,22 @@ def run_batch(cfgs, progress=None):
 def evaluate_fixed_through(weights, cfgs):
     """The end protocol's controllers of cfgs (same robots, particles, fixed_through), kept
     fixed on the team through each run's arena changes (continuous.py), with the run's own
-    seeds: per robot as many evaluations as a continuous run of fixed_through iterations.
-    Returns per config {'changes', 'iteration_means'}."""
+    seeds: per robot as many evaluations as a continuous run of fixed_through iterations, so
+    the changes land at the same steps. Returns per config {'changes', 'iteration_means'}."""
     c0 = cfgs[0]
     per = c0.particles // c0.robots
     repeats = per * protocol.evaluations_per_particle(c0.fixed_through)
-    hooks = []
+    changes = []
 
-    def setup(world):
-        for a, c in enumerate(cfgs):
-            hooks.append(continuous.FixedThrough(continuous.ArenaChanges(
-                world, a, c.arena_schedule(), c.seed), c.robots, per))
-    evaluate_fixed_batch(weights, [c.seed for c in cfgs], c0.robots, repeats,
-                         shuffle=c0.shuffle, eval_seconds=c0.eval_seconds,
-                         shuffle_seconds=c0.shuffle_seconds, world_config=c0.world_config(),
-                         on_events=lambda a, ev: hooks[a].on_events(ev), setup=setup)
-    return [{'changes': h.changes.rows, 'iteration_means': h.iteration_means()} for h in hooks]
+    def hook(world):
+        changes.extend(arena_changes(c, world, a) for a, c in enumerate(cfgs))
+        return _ticks(changes)
+    res = evaluate_fixed_batch(weights, [c.seed for c in cfgs], c0.robots, repeats,
+                               shuffle=c0.shuffle, eval_seconds=c0.eval_seconds,
+                               shuffle_seconds=c0.shuffle_seconds,
+                               world_config=c0.world_config(), arena_hook=hook)
+    return [{'changes': ch.rows, 'iteration_means': continuous.fixed_iteration_means(
+        r['scores'], per)} for ch, r in zip(changes, res)]
 
 
 def evaluate_fixed(weights, seed, n_robots, repeats, start_poses=None, shuffle='reposition',
@@ -461,10 +476,10 @@ def evaluate_fixed(weights, seed, n_robots, repeats, start_poses=None, shuffle='
 
 def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
                          shuffle='reposition', eval_seconds=30.0, shuffle_seconds=3.0,
-                         world_config=None, record_poses=False, on_events=None, setup=None):
+                         world_config=None, record_poses=False, arena_hook=None):
     """evaluate_fixed for several (weights, seed) pairs at once; each result is the one
-    evaluate_fixed gives alone. on_events(a, events) sees each arena's evaluations as they
-    end; setup(world), if given, is called with the world before the first step."""
+    evaluate_fixed gives alone. arena_hook(world), if given, is called with the world before
+    the first step and returns a callable(world) called at every step (or None)."""
     acfg = AgentConfig(iterations=0, eval_seconds=eval_seconds, shuffle_seconds=shuffle_seconds,
                        shuffle=shuffle, final_repeats=0, max_speed=MAX_WHEEL_SPEED)
     wcfg = world_config or WorldConfig(n_robots=n_robots)
@@ -479,10 +494,11 @@ def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
     world = Arenas(wcfg, [seeds.world_rng(s) for s in seeds_], poses=poses)
     teleports = [[seeds.teleport_rng(s, r) for r in range(n_robots)] for s in seeds_]
     track = []
-    if setup is not None:
-        setup(world)
-    _simulate(scheds, world, teleports, wcfg.control_dt, on_events=on_events,
-              on_step=(lambda w: track.append((w.time, w.poses()))) if record_poses else None)
+    tick = arena_hook(world) if arena_hook is not None else None
+    record = (lambda w: track.append((w.time, w.poses()))) if record_poses else None
+    on_step = record if tick is None else tick if record is None else \
+        (lambda w: (record(w), tick(w)))
+    _simulate(scheds, world, teleports, wcfg.control_dt, on_step=on_step)
     out = []
     for a in range(len(seeds_)):
         sc = np.array([s.scores for s in scheds[a * n_robots:(a + 1) * n_robots]]).T

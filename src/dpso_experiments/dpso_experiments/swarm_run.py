@@ -21,6 +21,11 @@ from dpso_robot.agent import selection_means
 from dpso_robot.signing import provision_run
 from dpso_common.spin import make_executor
 
+import numpy as np
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+
+from dpso_common.khepera import CONTROL_DT
+from dpso_interfaces.msg import Obstacles
 from dpso_interfaces.srv import SetObstacles
 
 from . import continuous, pose_log, protocol, trajectories
@@ -51,6 +56,27 @@ STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
 LOCKSTEP_WAIT = 2.0  # [wall s] a robot holds a reading for relative positions / bests
 RECORD_SETTLE = 0.5  # [s] of wall time a phase's last messages get to reach the recorder
 CHECK_PERIOD = 0.1   # [s] of wall time between checks of progress, children and the end
+
+
+LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
+                     durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+DT_NS = round(CONTROL_DT * 1e9)
+
+
+def start_offsets(o, robots):
+    """Each robot's start_time [s] (None: the node's default, at once): staggered or loosely
+    synchronised starts."""
+    if o.stagger:   # loosely synchronised robots: robot r starts r x stagger s later
+        return [STAGGER_BASE + r * float(o.stagger) for r in range(robots)]
+    if o.sync_spread:     # the engine's rule: U[0, spread) s each (seeds.start_offsets)
+        return seeds.start_offsets(o.seed, robots, o.sync_spread)
+    return None
+
+
+def engine_starts(o):
+    """The robots' first readings (engine.start_readings of their start times)."""
+    from .engine import start_readings
+    return start_readings(start_offsets(o, o.robots) or [0.0] * o.robots)
 
 
 class ChildFailed(Exception):
@@ -99,6 +125,7 @@ class SwarmRun:
             robots=robots, seed=o.seed, **extra, mode=o.mode, realtime_factor=o.realtime_factor,
             ir_model=o.ir_model, bumper_radius=o.bumper_radius,
             step_timeout=o.step_timeout, clock_every=o.clock_every, wait_for_recorder=o.record,
+            wait_for_obstacles=len(self.arena_plan) if self.monitor.phase == 'learn' else 0,
             pose_log=self.poses.path(self.monitor.phase),      # ground truth of this phase
             tap=self._tap_path() if o.record else '',
             rejections_file=os.path.join(self.state_dir, 'rejections_arena_sim.json'))))
@@ -125,10 +152,9 @@ class SwarmRun:
                       use_sim_time=True, key_dir=self.key_dir,   # nonce: in its keyring
                       # lockstep: wait for what a segment end needs (the engine's numbers)
                       lockstep_wait=LOCKSTEP_WAIT if o.mode == 'lockstep' else 0.0)
-        if o.stagger:   # loosely synchronised robots: robot r starts r x stagger s later
-            params['start_time'] = STAGGER_BASE + r * float(o.stagger)
-        elif o.sync_spread:     # the engine's rule: U[0, spread) s each (seeds.start_offsets)
-            params['start_time'] = seeds.start_offsets(o.seed, robots, o.sync_spread)[r]
+        offsets = start_offsets(o, robots)
+        if offsets is not None:
+            params['start_time'] = offsets[r]
         params.update(extra)
         self.procs.start(f'robot_{r}', [executable('dpso_robot', 'robot')] + ros_args(params)
                          + ['-r', f'__ns:=/robot_{r}'])
@@ -179,34 +205,39 @@ class SwarmRun:
 
     # --- phases ----------------------------------------------------------------------
     def land_changes(self):
-        """--continuous: ask the simulator for each change whose previous iteration the monitor
-        has complete (once; the answer says when it landed and whom it moved)."""
+        """--continuous: once the simulator serves set_obstacles, ask it for every change of
+        the plan, each to land after the step continuous.landing_steps names (the engine's
+        step: in lockstep the run is the engine's); /arena_sim/obstacles says when each did."""
         if not self.arena_plan:
             return
-        if not hasattr(self, 'obstacle_client'):
-            self.obstacle_client = self.monitor.create_client(SetObstacles,
-                                                              '/arena_sim/set_obstacles')
-        complete = {h['iteration'] for h in self.monitor.history()}
+        for j, fut in self.change_calls.items():
+            if fut.done() and not fut.result().success:
+                raise ChildFailed(f'arena_sim refused the obstacles of iteration {j}: '
+                                  f'{fut.result().message}')
+        if self.change_calls or not self.obstacle_client.service_is_ready():
+            return
+        o = self.o
+        starts = engine_starts(o)
+        steps = continuous.landing_steps(self.arena_plan, o.particles // o.robots,
+                                         o.eval_seconds, o.shuffle_seconds, CONTROL_DT, starts)
         for j, layout in sorted(self.arena_plan.items()):
-            if j in self.change_calls or j - 1 not in complete:
-                continue
-            if not self.obstacle_client.service_is_ready():
-                return
             req = SetObstacles.Request(x=[float(v) for v in layout[:, 0]],
                                        y=[float(v) for v in layout[:, 1]],
                                        radius=[float(v) for v in layout[:, 2]])
+            req.stamp.sec, req.stamp.nanosec = divmod(steps[j] * DT_NS, 1_000_000_000)
             self.change_calls[j] = self.obstacle_client.call_async(req)
-            tqdm.write(f'iteration {j}: obstacles {"appear" if not self.changes else "move"}')
-        for j, fut in list(self.change_calls.items()):
-            if fut is not None and fut.done():
-                res = fut.result()
-                if not res.success:
-                    raise ChildFailed(f'arena_sim refused the obstacles of iteration {j}: '
-                                      f'{res.message}')
-                self.changes.append(continuous.change_row(
-                    j, res.stamp.sec + res.stamp.nanosec * 1e-9, self.arena_plan[j],
-                    res.displaced))
-                self.change_calls[j] = None
+
+    def on_obstacles(self, m):
+        """A change landed (the simulator's latched /arena_sim/obstacles)."""
+        layout = np.column_stack([np.array(m.x), np.array(m.y), np.array(m.radius)])
+        j = next((j for j, lay in self.arena_plan.items() if lay.shape == layout.shape and
+                  np.array_equal(lay, layout)), None)
+        if j is None or any(c['iteration'] == j for c in self.changes):
+            return                      # the empty arena at start-up, or heard again
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        self.changes.append(continuous.change_row(j, t, layout, m.displaced))
+        tqdm.write(f'iteration {j}: obstacles {"appeared" if j == min(self.arena_plan) else "moved"}'
+                   f' (sim time {t:.3f} s)')
 
     def learn(self):
         o = self.o
@@ -294,6 +325,11 @@ class SwarmRun:
         self.monitor = SwarmMonitor(o.robots, o.particles, iterations=o.iterations,
                                     key_dir=self.key_dir, run_nonce=self.run_nonce,
                                     max_records=2 * per_robot)   # a restart may redo some
+        if self.arena_plan:     # before the executor takes the node: it serves what it finds
+            self.obstacle_client = self.monitor.create_client(SetObstacles,
+                                                              '/arena_sim/set_obstacles')
+            self.monitor.create_subscription(Obstacles, '/arena_sim/obstacles',
+                                             self.on_obstacles, LATCHED)
         self.executor = make_executor()     # the EventsExecutor: poses arrive every step
         self.executor.add_node(self.monitor)
         self.poses = pose_log.PoseLog(os.path.join(self.out, 'poses'))
