@@ -173,7 +173,7 @@ def test_every_parameter_scripts_run_passes_is_declared_by_its_node():
     from dpso_experiments.swarm_run import SwarmRun
     started = []
     sr = SwarmRun.__new__(SwarmRun)
-    sr.o = run.parse_args(['--stagger', '1.0', '--record'])
+    sr.o = run.parse_args(['--stagger', '1.0', '--record', '--continuous', '--iterations', '100'])
     sr.procs = SimpleNamespace(start=lambda name, argv: started.append((name, argv)))
     sr.state_dir, sr.key_dir, sr.tap_dir = '/tmp/state', '/tmp/keys', '/tmp/taps'
     sr.poses = SimpleNamespace(path=lambda phase: f'/tmp/{phase}.f64')

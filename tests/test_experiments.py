@@ -18,7 +18,7 @@ from dpso_experiments import stats
 TINY = ['--runs', '2', '--iterations', '1', '--eval-seconds', '1', '--shuffle-seconds', '0.5',
         '--select-repeats', '1', '--final-test-repeats', '2', '--jobs', '1']
 SHARED = TINY + ['--real-runs', '1']      # the real-robot-style conditions get one run each
-N_SHARED = 2 * 13 + 1 * 5                # 13 simulated conditions, 5 real-robot-style ones
+N_SHARED = 2 * 15 + 1 * 5                # 15 simulated conditions, 5 real-robot-style ones
 
 OUTPUTS = {
     'team-size': ['team_size.csv', 'team_size_summary.csv', 'fig4_team_size.png'],
@@ -30,6 +30,7 @@ OUTPUTS = {
     'real-robot': ['real_neighborhoods.csv', 'real_comm_range.csv',
                    'fig10_real_neighborhoods.png', 'fig11_real_comm_range.png'],
     'shuffle': ['shuffle.csv', 'shuffle_summary.csv', 'fig_shuffle.png'],
+    'continuous': ['continuous.csv', 'continuous_runs.csv', 'fig_continuous.png'],
 }
 
 
@@ -48,12 +49,13 @@ def test_all_writes_every_output(shared_runs):
             assert p.exists() and p.stat().st_size > 0, (name, f)
     rep = (shared_runs / 'report.md').read_text()
     for title in ('Fig. 4', 'Fig. 5', 'Fig. 6', 'Fig. 7', 'Fig. 8', 'Table 2', 'Fig. 10',
-                  'Fig. 11', 'Beyond the paper: what the shuffle is for'):
+                  'Fig. 11', 'Beyond the paper: what the shuffle is for',
+                  'Beyond the paper: never-ending learning in a changing arena'):
         assert title in rep
     assert ('2 runs per simulated condition, 1 per real-robot-style condition' in rep
             and '1 PSO iterations' in rep)
     n = sum(len(fs) for _, _, fs in os.walk(shared_runs / 'runs'))
-    assert n == N_SHARED and len(ex.EXPERIMENTS['all']) == 18
+    assert n == N_SHARED and len(ex.EXPERIMENTS['all']) == 20
     # the counts line states what is on disk, condition by condition
     line = next(x for x in rep.splitlines() if x.startswith('Runs per condition: '))
     stated = dict(kv.split(': ') for kv in line[len('Runs per condition: '):].split(', '))

@@ -305,7 +305,7 @@ def analyse_continuous(runs, out):
     _curve_csv(os.path.join(out, 'continuous.csv'), curves)
     names = ['appear', 'move']
     curve_figure(os.path.join(out, 'fig_continuous.png'), curves, 'Performance',
-                 'Beyond the paper: never-ending learning in a changing arena (lbest, 10 robots)',
+                 'Never-ending learning in a changing arena (lbest, 10 robots)',
                  marks=[(j, f'obstacles {names[i] if i < 2 else i}') for i, j in
                         enumerate(changes)])
     end = n

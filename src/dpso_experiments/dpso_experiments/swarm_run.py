@@ -3,6 +3,7 @@ the best candidate (5 runs each), 40 runs of it alone, 40 runs with the whole te
 What is evaluated, the selection rule, the tests' seeds and the result are protocol.py's (the
 headless engine's too)."""
 import csv
+import functools
 import gc
 import json
 import os
@@ -100,13 +101,19 @@ class SwarmRun:
         # signed swarm messages: a key pair per robot and a nonce, new for every run
         self.key_dir = os.path.join(self.out, 'keys')
         self.run_nonce = provision_run(self.key_dir, opts.robots)
-        # --continuous: no end protocol; the arena changes (continuous.py) land when the
-        # monitor has every best of the iteration before (the start of its exchange window)
-        self.skip_end = opts.skip_final or opts.continuous
-        self.arena_plan = continuous.schedule(
-            opts.seed, opts.obstacles_at, opts.obstacles_move_at, opts.obstacles,
-            opts.obstacle_radius, opts.bumper_radius) if opts.continuous else {}
-        self.changes, self.change_calls = [], {}
+        self.changes, self.change_calls = [], {}     # --continuous: landed, asked
+
+    @property
+    def skip_end(self):
+        """No end protocol: --skip-final, or never-ending learning (--continuous)."""
+        return self.o.skip_final or self.o.continuous
+
+    @functools.cached_property
+    def arena_plan(self):
+        """--continuous: {iteration: posts} (continuous.py); else {}."""
+        o = self.o
+        return continuous.schedule(o.seed, o.obstacles_at, o.obstacles_move_at, o.obstacles,
+                                   o.obstacle_radius, o.bumper_radius) if o.continuous else {}
 
     def _write_pids(self):
         """out/pids.json: {child name: pid (= its process group)} of the children running now,
