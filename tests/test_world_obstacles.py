@@ -118,3 +118,25 @@ def test_posts_that_leave_no_room_change_nothing():
     with pytest.raises(obst.ObstacleError, match='no free place'):
         w.set_obstacles([(x, y, 0.25) for x in grid for y in grid], np.random.default_rng(0))
     assert np.array_equal(w.poses(), p) and len(w.obstacles()) == 0
+
+
+def test_an_arenas_posts_do_not_touch_the_other_arenas_of_a_batch():
+    """Arenas stepped together: each reads as it would alone, posts or none."""
+    from arena_sim.world import Arenas
+    cfg = WorldConfig(n_robots=3)
+    both = Arenas(cfg, [np.random.default_rng(1), np.random.default_rng(2)])
+    one = World(cfg, np.random.default_rng(1))
+    other = World(cfg, np.random.default_rng(2))
+    layout = [(1.0, 1.0, 0.3), (2.0, 2.2, 0.2)]
+    both.set_obstacles(0, layout, np.random.default_rng(9))
+    one.set_obstacles(layout, np.random.default_rng(9))
+    cmd = np.tile([0.12, 0.1], (3, 1))
+    for _ in range(300):
+        r = both.ir_readings()
+        assert np.array_equal(r[0], one.ir_readings())
+        assert np.array_equal(r[1], other.ir_readings())
+        both.step(np.stack([cmd, cmd]))
+        one.step(cmd)
+        other.step(cmd)
+    assert np.array_equal(both.poses()[0], one.poses())
+    assert np.array_equal(both.poses()[1], other.poses())

@@ -80,17 +80,29 @@ def overlapping(layout: np.ndarray, xy: np.ndarray, clearance: float) -> np.ndar
     return np.any(d2 < (layout[None, :, 2] + clearance) ** 2, axis=1)
 
 
-def ray_distances(ox, oy, ux, uy, layout: np.ndarray) -> np.ndarray:
-    """Distance [m] along each ray (origin ox, oy; unit direction ux, uy; any equal shapes) to
-    the first post it hits, inf if none; 0 for an origin inside a post (as sensors.py does for
-    robots)."""
-    d = np.full(np.shape(ox), np.inf)
-    for x, y, r in layout:
-        wx, wy = x - ox, y - oy
-        b = wx * ux + wy * uy
-        q = wx * wx + wy * wy - r * r
-        disc = b * b - q
-        hit = (disc >= 0.0) & ((b > 0.0) | (q < 0.0))
-        t = np.where(q < 0.0, 0.0, b - np.sqrt(np.maximum(disc, 0.0)))
-        d = np.fmin(d, np.where(hit, t, np.inf))
-    return d
+def ray_distances(ox, oy, ux, uy, posts, valid) -> np.ndarray:
+    """Distance [m] along each ray to the first post it hits, inf if none; 0 for an origin
+    inside a post (as sensors.py does for robots).  Rays of A arenas: origins ox, oy and unit
+    directions ux, uy (A, n, k); posts (A, M, 3) rows of layouts padded to M, valid (A, M)
+    which rows are posts.  Returns (A, n, k)."""
+    px = posts[:, None, None, :, 0]                     # (A, 1, 1, M)
+    py = posts[:, None, None, :, 1]
+    r = posts[:, None, None, :, 2]
+    wx, wy = px - ox[..., None], py - oy[..., None]     # (A, n, k, M)
+    b = wx * ux[..., None] + wy * uy[..., None]
+    q = wx * wx + wy * wy - r * r
+    disc = b * b - q
+    hit = (disc >= 0.0) & ((b > 0.0) | (q < 0.0)) & valid[:, None, None, :]
+    t = np.where(q < 0.0, 0.0, b - np.sqrt(np.maximum(disc, 0.0)))
+    return np.where(hit, t, np.inf).min(axis=-1)
+
+
+def padded(layouts) -> tuple:
+    """(posts (A, M, 3), valid (A, M)) of one layout per arena, M the largest post count."""
+    m = max(len(x) for x in layouts)
+    posts = np.zeros((len(layouts), m, 3))
+    valid = np.zeros((len(layouts), m), dtype=bool)
+    for a, x in enumerate(layouts):
+        posts[a, :len(x)] = x
+        valid[a, :len(x)] = True
+    return posts, valid

@@ -74,7 +74,7 @@ class IrModel:
                   obstacles=None) -> np.ndarray:
         """Distance (m) from each sensor to the first obstacle along its ray, ``inf`` if none
         within reach.  poses (A, n, 3) x, y, theta; target_mask (A, n) robots that can be seen;
-        obstacles: None or per arena an (m, 3) layout of posts (obstacles.py).
+        obstacles: None or (posts (A, M, 3), valid (A, M)) of obstacles.padded.
         Returns (A, n, k), clipped below at 0 (a sensor inside an obstacle reads d = 0)."""
         R, C = self.radius, self.contact
         ang = poses[..., 2:3] + self.headings                  # (A, n, k)
@@ -91,9 +91,7 @@ class IrModel:
             ty = np.fmax((self.size - oy) * iy, -oy * iy)
         d = np.fmin(tx, ty)
         if obstacles is not None:             # posts: the same ray casting as robots' circles
-            for a, layout in enumerate(obstacles):
-                if len(layout):
-                    d[a] = np.fmin(d[a], ray_distances(ox[a], oy[a], ux[a], uy[a], layout))
+            d = np.fmin(d, ray_distances(ox, oy, ux, uy, *obstacles))
         # Other robots of the same arena: ray o + t u against circle (c, C).  w = c - o,
         # b = w.u, q = |w|^2 - C^2; first hit at t = b - sqrt(b^2 - q) when b^2 >= q and b > 0;
         # q < 0: the sensor is inside that circle -> t = 0.  Only pairs whose centres are within

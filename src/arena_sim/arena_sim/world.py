@@ -294,7 +294,7 @@ class Arenas:
         self._ir_calls = 0
         self.arenas = [_Arena(c) for _ in range(A)]
         self._obstacles = [np.zeros((0, 3)) for _ in range(A)]   # (m, 3) posts per arena
-        self._any_obstacles = False
+        self._padded = None                    # obstacles.padded of them; None: no post
         if poses is None:
             for a in range(A):
                 self._place(a)
@@ -332,8 +332,7 @@ class Arenas:
                 self._ir_draws[a] = (g.uniform(-1.0, 1.0, size=shape) if self.cfg.ir_model ==
                                      'linear' else g.standard_normal(size=shape))
         self._ir_calls += 1
-        r = self.ir.readings(self._pose, self._active, self._ir_draws[:, j],
-                             self._obstacles if self._any_obstacles else None)
+        r = self.ir.readings(self._pose, self._active, self._ir_draws[:, j], self._padded)
         r[~self._active] = 0.0
         return r
 
@@ -473,7 +472,8 @@ class Arenas:
     def _put_posts(self, a, layout):
         self.arenas[a].set_posts(layout)
         self._obstacles[a] = layout
-        self._any_obstacles = any(len(x) for x in self._obstacles)
+        any_post = any(len(x) for x in self._obstacles)
+        self._padded = obst.padded(self._obstacles) if any_post else None
 
 
 class World(Arenas):

@@ -23,6 +23,12 @@ personal-best average, mean = mean of those averages (the paper's "average swarm
 performance"), diversity of the particle positions just evaluated (swarm_metrics.diversity),
 neighbour counts at the end of the iteration's last evaluation.
 
+Never-ending learning (continuous.py): a `continuous` run learns with no end protocol while
+the arena's posts appear and move at the steps continuous.landing_steps names (out
+'continuous': the changes and the per-iteration evaluation means); `fixed_through` > 0 runs
+the end protocol's controller fixed on the team through the same changes (out
+'fixed_through').
+
 History rows, the selection rule, the final tests' seeds and the result schema are those of
 protocol.py (shared with the ROS orchestrator). The selection means are the agents' own; the
 winner is tested final_test_repeats x eval_seconds on one robot alone and on `final_team_robots`
@@ -334,10 +340,12 @@ class _Learning:
                 self.selection.update(e.data['means'])
 
 
-def arena_changes(cfg, world, a):
-    """A continuous or fixed_through run's schedule, landed in arena a of world."""
+def arena_changes(cfg, world, a, fixed=False):
+    """A continuous or fixed_through run's schedule, landed in arena a of world (fixed: for
+    the fixed controller, whose robots all start at once)."""
     plan = cfg.arena_schedule()
-    starts = start_readings(seeds.start_offsets(cfg.seed, cfg.robots, cfg.sync_spread))
+    starts = [0] if fixed else start_readings(seeds.start_offsets(cfg.seed, cfg.robots,
+                                                                   cfg.sync_spread))
     steps = continuous.landing_steps(plan, cfg.particles // cfg.robots, cfg.eval_seconds,
                                      cfg.shuffle_seconds, world.cfg.control_dt, starts)
     return continuous.ArenaChanges(world, a, plan, cfg.seed, steps)
@@ -449,7 +457,7 @@ def evaluate_fixed_through(weights, cfgs):
     changes = []
 
     def hook(world):
-        changes.extend(arena_changes(c, world, a) for a, c in enumerate(cfgs))
+        changes.extend(arena_changes(c, world, a, fixed=True) for a, c in enumerate(cfgs))
         return _ticks(changes)
     res = evaluate_fixed_batch(weights, [c.seed for c in cfgs], c0.robots, repeats,
                                shuffle=c0.shuffle, eval_seconds=c0.eval_seconds,
