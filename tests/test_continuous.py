@@ -4,7 +4,6 @@ continuous and fixed-through runs, `scripts/experiment continuous` at a tiny siz
 import collections
 import csv
 import json
-import os
 import subprocess
 import sys
 

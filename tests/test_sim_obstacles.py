@@ -3,7 +3,6 @@ request names (/arena_sim/obstacles says when) and the robot's IR sensors see th
 next step on, a post placed on a robot moves the robot out, and a bad request changes
 nothing."""
 import math
-import time
 
 import numpy as np
 

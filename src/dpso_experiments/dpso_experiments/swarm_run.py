@@ -243,8 +243,8 @@ class SwarmRun:
             return                      # the empty arena at start-up, or heard again
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
         self.changes.append(continuous.change_row(j, t, layout, m.displaced))
-        tqdm.write(f'iteration {j}: obstacles {"appeared" if j == min(self.arena_plan) else "moved"}'
-                   f' (sim time {t:.3f} s)')
+        what = 'appeared' if j == min(self.arena_plan) else 'moved'
+        tqdm.write(f'iteration {j}: obstacles {what} (sim time {t:.3f} s)')
 
     def learn(self):
         o = self.o
