@@ -399,6 +399,10 @@ class SwarmRun:
             phases = ('alone', 'team') if final is not None else ('learn',)
             panels = trajectories.run_panels(self.poses.track(phases), self.monitor.evaluations,
                                              self.o.eval_seconds, final is not None)
+            if self.changes and final is None:      # the posts of the last evaluation
+                last = max(self.changes, key=lambda c: c['iteration'])['obstacles']
+                for p in panels:
+                    p['posts'] = last
             trajectories.write_run_pictures(self.out, panels, f'{self.o.robots} robots, '
                                             f'{self.o.neighborhood}, seed {self.o.seed}')
         except Exception as e:  # noqa: BLE001 - pictures must not cost the run its results

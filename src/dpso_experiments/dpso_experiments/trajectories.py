@@ -2,7 +2,8 @@
 poses from the simulator), scripts/replay (a bag) and the experiment report (the headless engine).
 
 A panel is one evaluation seen from above: dict(title, t (T,) [s], poses (T, n, 3) [m, m, rad],
-windows {robot: (t0, t1)} [s], arena (side [m] or None: no walls known, e.g. dead reckoning)).
+windows {robot: (t0, t1)} [s], arena (side [m] or None: no walls known, e.g. dead reckoning),
+optionally posts (m, 3) [m]: the obstacles in force, x, y, radius).
 Each robot's path is drawn over its own window (its evaluation), start as a ring, end as the body
 with a heading tick.
 """
@@ -46,7 +47,9 @@ def _colours(n):
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def _frame(ax, arena, title):
+def _frame(ax, arena, title, posts=()):
+    for x, y, r in posts:
+        ax.add_patch(_plt().Circle((x, y), r, color='0.55', lw=0))
     if arena is not None:
         ax.add_patch(_plt().Rectangle((0, 0), arena, arena, fill=False, lw=3, ec='0.2'))
         pad = 0.05 * arena
@@ -81,7 +84,7 @@ def draw_trajectories(path, panels, suptitle=None):
     fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.8), squeeze=False)
     for ax, p in zip(axes[0], panels):
         t, poses = np.asarray(p['t']), np.asarray(p['poses'])
-        _frame(ax, p.get('arena', ARENA), p['title'])
+        _frame(ax, p.get('arena', ARENA), p['title'], p.get('posts', ()))
         if p.get('arena') is None:
             ax.autoscale()
         cols = _colours(poses.shape[1])
@@ -124,7 +127,7 @@ def animate(path, panels, step=GIF_STEP, fps=GIF_FPS, max_frames=GIF_MAX_FRAMES)
     state = []
     for ax, p, (a, b) in zip(axes[0], panels, spans):
         t, poses = np.asarray(p['t']), np.asarray(p['poses'])
-        _frame(ax, p.get('arena', ARENA), p['title'])
+        _frame(ax, p.get('arena', ARENA), p['title'], p.get('posts', ()))
         if p.get('arena') is None:
             m = _mask(t, (a, b))
             xy = poses[m][:, :, :2].reshape(-1, 2)
