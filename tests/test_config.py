@@ -175,7 +175,8 @@ def test_every_parameter_a_run_passes_is_declared_by_its_node():
     scripts/run and the launch file (both through run_nodes.py) give arena_sim,
     relpos_emulator, a robot (learning and testing) and the recorder is one."""
     from dpso_experiments import run_nodes
-    o = run.options(['--stagger', '1.0', '--record', '--neighborhood', 'model_b'])
+    o = run.options(['--stagger', '1.0', '--record', '--neighborhood', 'model_b',
+                     '--continuous', '--iterations', '100'])
     started = [('relpos_emulator', run_nodes.relpos_params(o, '/tmp/out')),
                ('recorder', run_nodes.recorder_params(o, '/tmp/out'))]
     for phase in run_nodes.PHASES:

@@ -18,7 +18,7 @@ from dpso_experiments import stats
 TINY = ['--runs', '2', '--iterations', '1', '--eval-seconds', '1', '--shuffle-seconds', '0.5',
         '--select-repeats', '1', '--final-test-repeats', '2', '--jobs', '1']
 SHARED = TINY + ['--real-runs', '1']      # the real-robot-style conditions get one run each
-N_SHARED = 2 * 22 + 1 * 5                # 22 simulated conditions, 5 real-robot-style ones
+N_SHARED = 2 * 24 + 1 * 5                # 24 simulated conditions, 5 real-robot-style ones
 
 OUTPUTS = {
     'team-size': ['team_size.csv', 'team_size_summary.csv', 'fig4_team_size.png'],
@@ -32,6 +32,7 @@ OUTPUTS = {
     'shuffle': ['shuffle.csv', 'shuffle_summary.csv', 'fig_shuffle.png'],
     'swarm-size': ['swarm_size.csv', 'swarm_size_summary.csv', 'fig_swarm_size.png',
                    'fig_swarm_size_curves.png'],
+    'continuous': ['continuous.csv', 'continuous_runs.csv', 'fig_continuous.png'],
 }
 
 
@@ -51,12 +52,13 @@ def test_all_writes_every_output(shared_runs):
     rep = (shared_runs / 'report.md').read_text()
     for title in ('Fig. 4', 'Fig. 5', 'Fig. 6', 'Fig. 7', 'Fig. 8', 'Table 2', 'Fig. 10',
                   'Fig. 11', 'Beyond the paper: what the shuffle is for',
-                  'Beyond the paper: larger swarms'):
+                  'Beyond the paper: larger swarms',
+                  'Beyond the paper: never-ending learning in a changing arena'):
         assert title in rep
     assert ('2 runs per simulated condition, 1 per real-robot-style condition' in rep
             and '1 PSO iterations' in rep)
     n = sum(len(fs) for _, _, fs in os.walk(shared_runs / 'runs'))
-    assert n == N_SHARED and len(ex.EXPERIMENTS['all']) == 27
+    assert n == N_SHARED and len(ex.EXPERIMENTS['all']) == 29
     # the counts line states what is on disk, condition by condition
     line = next(x for x in rep.splitlines() if x.startswith('Runs per condition: '))
     stated = dict(kv.split(': ') for kv in line[len('Runs per condition: '):].split(', '))

@@ -4,6 +4,7 @@ project(dpso_interfaces)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ParticleBest.msg"
@@ -12,9 +13,11 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LearningStatus.msg"
   "msg/EvaluationRecord.msg"
   "msg/TruePoses.msg"
+  "msg/Obstacles.msg"
   "srv/RandomizePose.srv"
   "srv/SetActive.srv"
-  DEPENDENCIES std_msgs
+  "srv/SetObstacles.srv"
+  DEPENDENCIES std_msgs builtin_interfaces
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -6,6 +6,7 @@ from dpso_common.khepera import BODY_RADIUS
 
 from .campaign import CONDITIONS, CURVE_RANGES, EXPERIMENTS, PAPER_TABLE2, RANGES, REAL_RANGES
 from .claims import METHOD, claims_table, verdict_counts
+from .continuous_report import analyse_continuous
 from .figures import (_argmax, _fmt, _write_csv, bar_figure, curve, curve_figure, finals,
                       mean_sem, mwu)
 from .swarm_size import analyse_swarm_size
@@ -251,7 +252,8 @@ ANALYSES = {'team-size': analyse_team_size, 'neighborhoods': analyse_neighborhoo
             'comm-range': analyse_comm_range, 'swarm-mean': analyse_swarm_mean,
             'diversity': analyse_diversity, 'neighbours': analyse_neighbours,
             'real-robot': analyse_real, 'shuffle': analyse_shuffle,
-            'swarm-size': analyse_swarm_size}
+            'swarm-size': analyse_swarm_size,
+            'continuous': analyse_continuous}
 
 
 def headline(results):

@@ -23,6 +23,12 @@ personal-best average, mean = mean of those averages (the paper's "average swarm
 performance"), diversity of the particle positions just evaluated (swarm_metrics.diversity),
 neighbour counts at the end of the iteration's last evaluation.
 
+Never-ending learning (continuous.py): a `continuous` run learns with no end protocol while
+the arena's posts appear and move at the steps continuous.landing_steps names (out
+'continuous': the changes and the per-iteration evaluation means); `fixed_through` > 0 runs
+the end protocol's controller fixed on the team through the same changes (out
+'fixed_through').
+
 History rows, the selection rule, the final tests' seeds and the result schema are those of
 protocol.py (shared with the ROS orchestrator). The selection means are the agents' own; the
 winner is tested final_test_repeats x eval_seconds on one robot alone and on `final_team_robots`
@@ -52,8 +58,9 @@ from relpos_emulator.model import RelPosConfig, exact, measure
 
 from dpso_robot import relpos_rounds as rounds
 
-from . import protocol
-from .spec import SYNC_SPREAD, TEST_SHUFFLE
+from . import continuous, protocol
+from .spec import (CONTINUOUS, FIXED_THROUGH, OBSTACLE_RADIUS, OBSTACLES, OBSTACLES_AT,
+                   OBSTACLES_MOVE_AT, SYNC_SPREAD, TEST_SHUFFLE)
 
 RELPOS_HZ = RELPOS_RATE.default
 NEIGHBOUR_RADII = (0.3, 0.8, 1.0, 1.2, 3.3, 5.0)   # Table 2: true counts recorded for each
@@ -71,7 +78,9 @@ _P = dict(robots=ROBOTS, particles=robot_spec.PARTICLES, iterations=robot_spec.I
           relpos_bearing_noise_deg=relpos_spec.RELPOS_BEARING_NOISE_DEG,
           ir_model=sim_spec.IR_MODEL, bumper_radius=sim_spec.BUMPER_RADIUS,
           sync_spread=SYNC_SPREAD, final_select_repeats=robot_spec.FINAL_SELECT_REPEATS,
-          final_test_repeats=robot_spec.FINAL_TEST_REPEATS, final_team_robots=ROBOTS, seed=SEED)
+          final_test_repeats=robot_spec.FINAL_TEST_REPEATS, final_team_robots=ROBOTS, seed=SEED,
+          continuous=CONTINUOUS, obstacles_at=OBSTACLES_AT, obstacles_move_at=OBSTACLES_MOVE_AT,
+          obstacles=OBSTACLES, obstacle_radius=OBSTACLE_RADIUS, fixed_through=FIXED_THROUGH)
 
 
 @dataclass
@@ -97,12 +106,35 @@ class RunConfig:
     final_team_robots: int = _P['final_team_robots'].default
     seed: int = _P['seed'].default
     record_positions: bool = False      # robot poses once per simulated second
+    # never-ending learning in a changing arena (continuous.py): continuous runs learn through
+    # the changes with no end protocol (final is False); fixed_through > 0 runs the end
+    # protocol's controller fixed through them. Neither: the arena never changes.
+    continuous: bool = _P['continuous'].default
+    obstacles_at: int = _P['obstacles_at'].default
+    obstacles_move_at: int = _P['obstacles_move_at'].default
+    obstacles: int = _P['obstacles'].default
+    obstacle_radius: float = _P['obstacle_radius'].default
+    fixed_through: int = _P['fixed_through'].default
 
     def __post_init__(self):
         """Every field checked against its Param (ConfigError, a ValueError)."""
         for name, p in _P.items():
             setattr(self, name, p.coerce(getattr(self, name)))
         check_team(self.robots, self.particles, self.neighborhood)
+        if self.continuous and self.fixed_through:
+            raise ValueError('continuous and fixed_through exclude each other')
+        if self.continuous:
+            self.final = False
+        if self.continuous or self.fixed_through:
+            continuous.check(asdict(self), self.iterations if self.continuous else
+                             self.fixed_through)
+
+    def arena_schedule(self):
+        """{iteration: obstacle layout} of a continuous or fixed_through run, else {}."""
+        if not (self.continuous or self.fixed_through):
+            return {}
+        return continuous.schedule(self.seed, self.obstacles_at, self.obstacles_move_at,
+                                   self.obstacles, self.obstacle_radius, self.bumper_radius)
 
     def world_config(self, robots=None):
         return WorldConfig(n_robots=self.robots if robots is None else robots,
@@ -264,6 +296,7 @@ class _Learning:
         self.cfg, self.agents, self.relpos, self.world, self.a = cfg, agents, relpos, world, a
         self.t0, self.progress = t0, progress
         self.history, self.evaluations, self.selection, self.done_iter = [], [], {}, {}
+        self.changes = arena_changes(cfg, world, a) if cfg.continuous else None
 
     def record_iteration(self, k):
         cfg, n, world = self.cfg, self.cfg.robots, self.world
@@ -307,6 +340,25 @@ class _Learning:
                 self.selection.update(e.data['means'])
 
 
+def arena_changes(cfg, world, a, fixed=False):
+    """A continuous or fixed_through run's schedule, landed in arena a of world (fixed: for
+    the fixed controller, whose robots all start at once)."""
+    plan = cfg.arena_schedule()
+    starts = [0] if fixed else start_readings(seeds.start_offsets(cfg.seed, cfg.robots,
+                                                                   cfg.sync_spread))
+    steps = continuous.landing_steps(plan, cfg.particles // cfg.robots, cfg.eval_seconds,
+                                     cfg.shuffle_seconds, world.cfg.control_dt, starts)
+    return continuous.ArenaChanges(world, a, plan, cfg.seed, steps)
+
+
+def _ticks(changes):
+    """_simulate's on_step for the arena changes of a batch (None when there are none)."""
+    live = [c for c in changes if c is not None]
+    if not live:
+        return None
+    return lambda world: [c.tick() for c in live]
+
+
 def _batch_key(cfg):
     return (cfg.robots, cfg.ir_model, cfg.bumper_radius)
 
@@ -344,7 +396,8 @@ def run_batch(cfgs, progress=None):
     positions = [[] if c.record_positions else None for c in cfgs]
     _simulate(schedules, world, teleports, dt, [r.relpos for r in runs],
               lambda a, ev: runs[a].on_events(ev),
-              positions if any(p is not None for p in positions) else None, start)
+              positions if any(p is not None for p in positions) else None, start,
+              _ticks([r.changes for r in runs]))
     learn_wall = time.perf_counter() - t0
     outs = []
     for a, (cfg, run) in enumerate(zip(cfgs, runs)):
@@ -352,6 +405,9 @@ def run_batch(cfgs, progress=None):
                'sim_seconds': float(world.time), 'wall_seconds': learn_wall / A}
         if positions[a] is not None:
             out['positions'] = positions[a]
+        if cfg.continuous:
+            out['continuous'] = {'changes': run.changes.rows,
+                                 'iteration_means': protocol.evaluation_means(run.evaluations)}
         outs.append(out)
     finals = [c for c in cfgs if c.final]
     if finals:
@@ -378,10 +434,37 @@ def run_batch(cfgs, progress=None):
             outs[a]['final'] = protocol.final_result(weights[j], best[j], runs[a].selection,
                                                      alone[j], team[j])
             j += 1
+        for span in sorted({c.fixed_through for c in fc if c.fixed_through}):
+            idx = [j for j, c in enumerate(fc) if c.fixed_through == span]
+            res = evaluate_fixed_through([weights[j] for j in idx], [fc[j] for j in idx])
+            at = [a for a, c in enumerate(cfgs) if c.final]      # fc[j] is cfgs[at[j]]
+            for j, r in zip(idx, res):
+                outs[at[j]]['fixed_through'] = r
     total = time.perf_counter() - t0
     for out in outs:
         out['total_wall_seconds'] = total / A
     return outs
+
+
+def evaluate_fixed_through(weights, cfgs):
+    """The end protocol's controllers of cfgs (same robots, particles, fixed_through), kept
+    fixed on the team through each run's arena changes (continuous.py), with the run's own
+    seeds: per robot as many evaluations as a continuous run of fixed_through iterations, so
+    the changes land at the same steps. Returns per config {'changes', 'iteration_means'}."""
+    c0 = cfgs[0]
+    per = c0.particles // c0.robots
+    repeats = per * protocol.evaluations_per_particle(c0.fixed_through)
+    changes = []
+
+    def hook(world):
+        changes.extend(arena_changes(c, world, a, fixed=True) for a, c in enumerate(cfgs))
+        return _ticks(changes)
+    res = evaluate_fixed_batch(weights, [c.seed for c in cfgs], c0.robots, repeats,
+                               shuffle=c0.shuffle, eval_seconds=c0.eval_seconds,
+                               shuffle_seconds=c0.shuffle_seconds,
+                               world_config=c0.world_config(), arena_hook=hook)
+    return [{'changes': ch.rows, 'iteration_means': continuous.fixed_iteration_means(
+        r['scores'], per)} for ch, r in zip(changes, res)]
 
 
 def evaluate_fixed(weights, seed, n_robots, repeats, start_poses=None, shuffle='reposition',
@@ -401,9 +484,10 @@ def evaluate_fixed(weights, seed, n_robots, repeats, start_poses=None, shuffle='
 
 def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
                          shuffle='reposition', eval_seconds=30.0, shuffle_seconds=3.0,
-                         world_config=None, record_poses=False):
+                         world_config=None, record_poses=False, arena_hook=None):
     """evaluate_fixed for several (weights, seed) pairs at once; each result is the one
-    evaluate_fixed gives alone."""
+    evaluate_fixed gives alone. arena_hook(world), if given, is called with the world before
+    the first step and returns a callable(world) called at every step (or None)."""
     acfg = AgentConfig(iterations=0, eval_seconds=eval_seconds, shuffle_seconds=shuffle_seconds,
                        shuffle=shuffle, final_repeats=0, max_speed=MAX_WHEEL_SPEED)
     wcfg = world_config or WorldConfig(n_robots=n_robots)
@@ -418,8 +502,11 @@ def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
     world = Arenas(wcfg, [seeds.world_rng(s) for s in seeds_], poses=poses)
     teleports = [[seeds.teleport_rng(s, r) for r in range(n_robots)] for s in seeds_]
     track = []
-    _simulate(scheds, world, teleports, wcfg.control_dt,
-              on_step=(lambda w: track.append((w.time, w.poses()))) if record_poses else None)
+    tick = arena_hook(world) if arena_hook is not None else None
+    record = (lambda w: track.append((w.time, w.poses()))) if record_poses else None
+    on_step = record if tick is None else tick if record is None else \
+        (lambda w: (record(w), tick(w)))
+    _simulate(scheds, world, teleports, wcfg.control_dt, on_step=on_step)
     out = []
     for a in range(len(seeds_)):
         sc = np.array([s.scores for s in scheds[a * n_robots:(a + 1) * n_robots]]).T

@@ -25,6 +25,7 @@ class RunResults:
         self.prior = dict(evaluations=[], history=[], best=None, phase_sim={}, rejected={},
                           done=[])
         self.restarts = {}           # child name -> times restarted
+        self.changes = []            # --continuous: the arena changes that landed
 
     # --- across processes (the launch path) ----------------------------------------------
     def state_path(self):
@@ -156,6 +157,8 @@ class RunResults:
         summary.update(self._timing())
         if final is not None:
             summary['best_weights'] = final['best_weights']
+        if o.get('continuous'):
+            summary['continuous'] = self.write_continuous(hist, evals)
         with open(os.path.join(self.out, 'summary.json'), 'w') as f:
             json.dump(summary, f, indent=1)
         with open(os.path.join(self.out, 'evaluations.csv'), 'w', newline='') as f:
@@ -168,12 +171,34 @@ class RunResults:
         if hist:
             plot_history(hist, self.out, title=f"{o['robots']} robots, {o['neighborhood']}")
 
+    def write_continuous(self, hist, evals):
+        """--continuous: per iteration the mean of its evaluations and of the particles'
+        personal bests, and how many arena changes it saw (summary.json "continuous",
+        continuous.csv)."""
+        means = protocol.evaluation_means([e for e in evals if e['phase'] == 'learn'])
+        bests = {h['iteration']: h['mean'] for h in hist}
+        landed = sorted(self.changes, key=lambda c: c['iteration'])
+        with open(os.path.join(self.out, 'continuous.csv'), 'w', newline='') as f:
+            w = csv.writer(f)
+            w.writerow(['iteration', 'evaluations_mean', 'evaluations', 'bests_mean',
+                        'changes_landed'])
+            for row in means:
+                k = row['iteration']
+                w.writerow([k, repr(row['mean']), row['count'],
+                            repr(bests[k]) if k in bests else '',
+                            sum(1 for c in landed if c['iteration'] <= k)])
+        return {'changes': landed, 'iteration_means': means}
+
     def write_pictures(self, final, log=print):
         """trajectories.png, arena.gif (trajectories.py) from the true poses of the run."""
         try:
             phases = ('alone', 'team') if final is not None else ('learn',)
             panels = trajectories.run_panels(self.poses.track(phases), self.evaluations(),
                                              self.o['eval_seconds'], final is not None)
+            if self.changes and final is None:      # the posts of the last evaluation
+                last = max(self.changes, key=lambda c: c['iteration'])['obstacles']
+                for p in panels:
+                    p['posts'] = last
             trajectories.write_run_pictures(self.out, panels, f"{self.o['robots']} robots, "
                                             f"{self.o['neighborhood']}, seed {self.o['seed']}")
         except Exception as e:  # noqa: BLE001 - pictures must not cost the run its results

@@ -37,9 +37,33 @@ def phase_robots(o, phase):
     return 1 if phase == 'alone' else o['robots']
 
 
+def skip_end(o):
+    """No end protocol: --skip-final, or never-ending learning (--continuous)."""
+    return bool(o['skip_final'] or o.get('continuous'))
+
+
 def final_select(o):
     """final_select_repeats in force (0: no end protocol)."""
-    return 0 if o['skip_final'] else o['final_select_repeats']
+    return 0 if skip_end(o) else o['final_select_repeats']
+
+
+def arena_plan(o):
+    """--continuous: {iteration: posts (k, 3) x, y, radius [m]} (continuous.schedule); else {}."""
+    if not o.get('continuous'):
+        return {}
+    from . import continuous
+    return continuous.schedule(o['seed'], o['obstacles_at'], o['obstacles_move_at'],
+                               o['obstacles'], o['obstacle_radius'], o['bumper_radius'])
+
+
+def start_offsets(o, robots):
+    """Each robot's start_time [s] (None: the node's default, at once): staggered or loosely
+    synchronised starts."""
+    if o['stagger']:   # loosely synchronised robots: robot r starts r x stagger s later
+        return [STAGGER_BASE + r * float(o['stagger']) for r in range(robots)]
+    if o['sync_spread']:     # the engine's rule: U[0, spread) s each (seeds.start_offsets)
+        return seeds.start_offsets(o['seed'], robots, o['sync_spread'])
+    return None
 
 
 def sim_params(o, out, phase):
@@ -48,6 +72,7 @@ def sim_params(o, out, phase):
              realtime_factor=o['realtime_factor'], ir_model=o['ir_model'],
              bumper_radius=o['bumper_radius'], step_timeout=o['step_timeout'],
              clock_every=o['clock_every'], wait_for_recorder=o['record'],
+             wait_for_obstacles=len(arena_plan(o)) if phase == 'learn' else 0,
              pose_log=pose_path(out, phase),
              tap=os.path.join(tap_dir(out), f'{phase}.tap') if o['record'] else '',
              rejections_file=os.path.join(state_dir(out), 'rejections_arena_sim.json'))
@@ -82,10 +107,9 @@ def robot_params(o, out, r, phase, keys, weights=None):
              key_dir=keys,
              # lockstep: wait for what a segment end needs (the engine's numbers)
              lockstep_wait=LOCKSTEP_WAIT if o['mode'] == 'lockstep' else 0.0)
-    if o['stagger']:   # loosely synchronised robots: robot r starts r x stagger s later
-        p['start_time'] = STAGGER_BASE + r * float(o['stagger'])
-    elif o['sync_spread']:     # the engine's rule: U[0, spread) s each (seeds.start_offsets)
-        p['start_time'] = seeds.start_offsets(o['seed'], robots, o['sync_spread'])[r]
+    offsets = start_offsets(o, robots)
+    if offsets is not None:
+        p['start_time'] = offsets[r]
     if phase == 'learn':
         p['state_dir'] = state_dir(out)
     else:

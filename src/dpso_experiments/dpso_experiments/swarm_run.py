@@ -9,16 +9,21 @@ import shutil
 import signal
 import time
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
 from dpso_robot.signing import provision_run
+from dpso_common.khepera import CONTROL_DT
 from dpso_common.spin import make_executor
+from dpso_interfaces.msg import Obstacles
+from dpso_interfaces.srv import SetObstacles
 
-from . import phases, protocol, run_nodes
+from . import continuous, phases, protocol, run_nodes
 from .monitor import SwarmMonitor
 from .processes import ProcessGroup
 from .results import RunResults
@@ -42,6 +47,9 @@ def ros_args(params):
 
 
 RECORD_SETTLE = 0.5  # [s] of wall time a phase's last messages get to reach the recorder
+DT_NS = round(CONTROL_DT * 1e9)
+LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
+                     durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class ChildFailed(Exception):
@@ -64,6 +72,8 @@ class SwarmRun:
         # signed swarm messages: a key pair per robot and a nonce, new for every run
         self.key_dir = run_nodes.key_dir(self.out)
         self.run_nonce = provision_run(self.key_dir, opts.robots)
+        self.arena_plan = run_nodes.arena_plan(vars(opts))    # --continuous: {iteration: posts}
+        self.change_calls = {}                               # iteration -> its request
 
     def _write_pids(self):
         """out/pids.json: {child name: pid (= its process group)} of the children running now,
@@ -97,6 +107,7 @@ class SwarmRun:
         a new time base); with stop the run ends (exit code 3)."""
         if self.interrupted:
             raise KeyboardInterrupt
+        self.land_changes()
         if time.monotonic() > self.wall0 + self.o.timeout:
             raise TimeoutError(f'run exceeded --timeout {self.o.timeout:g} s')
         for name, rc in self.procs.exited():
@@ -111,6 +122,44 @@ class SwarmRun:
             else:
                 raise ChildFailed(f'{name} exited with code {rc} '
                                   f'(log: {self.procs.children[name].log_path})')
+
+    # --- never-ending learning ---------------------------------------------------------
+    def land_changes(self):
+        """--continuous: once the simulator serves set_obstacles, ask it for every change of
+        the plan, each to land after the step continuous.landing_steps names (the engine's
+        step: in lockstep the run is the engine's); /arena_sim/obstacles says when each did."""
+        if not self.arena_plan or self.monitor.phase != 'learn':
+            return
+        for j, fut in self.change_calls.items():
+            if fut.done() and not fut.result().success:
+                raise ChildFailed(f'arena_sim refused the obstacles of iteration {j}: '
+                                  f'{fut.result().message}')
+        if self.change_calls or not self.obstacle_client.service_is_ready():
+            return
+        o = vars(self.o)
+        from .engine import start_readings
+        starts = start_readings(run_nodes.start_offsets(o, o['robots']) or [0.0] * o['robots'])
+        steps = continuous.landing_steps(self.arena_plan, o['particles'] // o['robots'],
+                                         o['eval_seconds'], o['shuffle_seconds'], CONTROL_DT,
+                                         starts)
+        for j, layout in sorted(self.arena_plan.items()):
+            req = SetObstacles.Request(x=[float(v) for v in layout[:, 0]],
+                                       y=[float(v) for v in layout[:, 1]],
+                                       radius=[float(v) for v in layout[:, 2]])
+            req.stamp.sec, req.stamp.nanosec = divmod(steps[j] * DT_NS, 1_000_000_000)
+            self.change_calls[j] = self.obstacle_client.call_async(req)
+
+    def on_obstacles(self, m):
+        """A change landed (the simulator's latched /arena_sim/obstacles)."""
+        layout = np.column_stack([np.array(m.x), np.array(m.y), np.array(m.radius)])
+        j = next((j for j, lay in self.arena_plan.items() if lay.shape == layout.shape and
+                  np.array_equal(lay, layout)), None)
+        if j is None or any(c['iteration'] == j for c in self.results.changes):
+            return                      # the empty arena at start-up, or heard again
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        self.results.changes.append(continuous.change_row(j, t, layout, m.displaced))
+        what = 'appeared' if j == min(self.arena_plan) else 'moved'
+        tqdm.write(f'iteration {j}: obstacles {what} (sim time {t:.3f} s)')
 
     # --- phases ----------------------------------------------------------------------
     def run_phase(self, phase, weights=None):
@@ -142,6 +191,11 @@ class SwarmRun:
         self.monitor = SwarmMonitor(o.robots, o.particles, iterations=o.iterations,
                                     key_dir=self.key_dir, run_nonce=self.run_nonce,
                                     max_records=2 * per_robot)   # a restart may redo some
+        if self.arena_plan:     # before the executor takes the node: it serves what it finds
+            self.obstacle_client = self.monitor.create_client(SetObstacles,
+                                                              '/arena_sim/set_obstacles')
+            self.monitor.create_subscription(Obstacles, '/arena_sim/obstacles',
+                                             self.on_obstacles, LATCHED)
         self.executor = make_executor()     # the EventsExecutor: poses arrive every step
         self.executor.add_node(self.monitor)
         self.results.monitor = self.monitor
@@ -151,7 +205,7 @@ class SwarmRun:
             if self.o.record:
                 self.start_recorder()
             self.run_phase('learn')
-            if not self.o.skip_final:
+            if not run_nodes.skip_end(vars(self.o)):
                 final = self.final_protocol()
         except (KeyboardInterrupt, ExternalShutdownException):
             code, status = 130, 'interrupted'
