@@ -14,7 +14,7 @@ import pytest
 from arena_sim.spec import SPEC as SIM
 from dpso_common.config import ConfigError, Param
 from dpso_experiments import run
-from dpso_experiments.spec import LAUNCH, LAUNCH_DEFAULTS, RECORDER, SPEC as RUN
+from dpso_experiments.spec import LAUNCH, LAUNCH_DEFAULTS, NOT_LAUNCHED, RECORDER, SPEC as RUN
 from dpso_robot.spec import SPEC as ROBOT
 from relpos_emulator.spec import SPEC as RELPOS
 
@@ -127,7 +127,9 @@ def test_one_name_one_concept_one_default_across_the_specs():
     for where, spec in (('scripts/run', RUN), ('launch', LAUNCH)):
         for name, default in own[where].items():
             assert spec[name].default == default, (where, name)
-    assert LAUNCH.names()[:len(RUN.names())] == RUN.names()   # every run key, in order
+    # every run key, in order, but never-ending learning's (it needs scripts/run)
+    run_keys = [n for n in RUN.names() if n not in NOT_LAUNCHED]
+    assert LAUNCH.names()[:len(run_keys)] == run_keys and 'continuous' in NOT_LAUNCHED
     for old in ('swarm_size', 'final_repeats', 'test_repeats', 'max_range', 'range_noise',
                 'bearing_noise_deg', 'rate', 'neighbourhood'):
         assert old not in by_name, old

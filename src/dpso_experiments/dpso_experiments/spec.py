@@ -4,7 +4,7 @@ concept: a flag is its key with dashes (--final-select-repeats <-> final_select_
 node parameter of the same concept has the same name. check() holds the cross-key rules."""
 from arena_sim import obstacles as obst
 from arena_sim import spec as sim
-from dpso_common.config import OCCLUSION, ROBOTS, SEED, ConfigError, Param, Spec
+from dpso_common.config import OCCLUSION, ROBOTS, SEED, Param, Spec
 from dpso_robot import spec as robot
 from relpos_emulator import spec as relpos
 
