@@ -46,6 +46,8 @@ def _cli_error(capsys, argv):
     (['--neighborhood', 'gbest'], "--neighborhood: 'gbest' is not one of 'lbest', 'model_a'"),
     (['--shuffle-seconds', '0'], '--shuffle-seconds: 0.0 is out of range'),
     (['--no-such-flag'], 'unrecognized arguments: --no-such-flag'),
+    (['--prefix', "ip netns exec 'h_{name}"], 'No closing quotation'),
+    (['--prefix', 'ip netns exec h_{robot}'], 'the only field is {name}'),
 ])
 def test_a_bad_flag_is_one_line_and_exit_2(capsys, argv, says):
     assert says in _cli_error(capsys, argv)
@@ -91,6 +93,13 @@ def test_a_bad_yaml_file_is_one_line_and_exit_2(capsys, tmp_path, text, says):
 
 def test_a_missing_yaml_file_is_one_line(capsys, tmp_path):
     assert 'No such file' in _cli_error(capsys, ['--config', str(tmp_path / 'none.yaml')])
+
+
+def test_the_prefix_puts_each_childs_name_before_its_command():
+    from dpso_experiments.processes import prefix_argv
+    assert prefix_argv("ip netns exec 'h {name}'", 'robot_3') == ['ip', 'netns', 'exec',
+                                                                  'h robot_3']
+    assert prefix_argv('', 'arena_sim') == []
 
 
 def test_every_spec_key_is_a_flag_and_a_yaml_key():

@@ -1,6 +1,8 @@
 """Child processes of a distributed run: each in its own process group, each with its own log,
-all ended on stop (SIGINT, then SIGKILL to the whole group)."""
+all ended on stop (SIGINT, then SIGKILL to the whole group). An optional prefix puts a command
+before each child's own (scripts/run --prefix: e.g. on another host, in a network namespace)."""
 import os
+import shlex
 import signal
 import subprocess
 import time
@@ -16,9 +18,21 @@ class Child:
     restarts: int = 0
 
 
+def prefix_argv(prefix, name):
+    """The words of prefix with {name} replaced by the child's name. The prefix must exec the
+    command (ip netns exec, nice, taskset do), so that the child's pid is the command's and a
+    signal to its process group reaches it. ValueError for a prefix that does not parse."""
+    try:
+        return [w.format(name=name) for w in shlex.split(prefix)]
+    except (ValueError, KeyError, IndexError) as e:
+        raise ValueError(f'prefix {prefix!r}: {e!r} (shell words; the only field is '
+                         '{name})') from None
+
+
 class ProcessGroup:
-    def __init__(self, env, log_dir):
+    def __init__(self, env, log_dir, prefix=''):
         self.env = env
+        self.prefix = prefix      # shell words, '{name}' = the child's name (prefix_argv)
         self.log_dir = log_dir
         self.children = {}
         self.on_start = None      # called with no argument after every start
@@ -27,8 +41,9 @@ class ProcessGroup:
         os.makedirs(log_dir, exist_ok=True)
 
     def start(self, name, argv):
-        child = self.children.get(name) or Child(name, list(argv),
-                                                 os.path.join(self.log_dir, name + '.log'))
+        child = self.children.get(name) or Child(
+            name, prefix_argv(self.prefix, name) + list(argv),
+            os.path.join(self.log_dir, name + '.log'))
         log = open(child.log_path, 'a')
         child.proc = subprocess.Popen(child.argv, env=self.env, stdout=log,
                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,

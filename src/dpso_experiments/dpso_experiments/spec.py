@@ -7,6 +7,8 @@ from dpso_common.config import OCCLUSION, ROBOTS, SEED, ConfigError, Param, Spec
 from dpso_robot import spec as robot
 from relpos_emulator import spec as relpos
 
+from .processes import prefix_argv
+
 SYNC_SPREAD = Param('sync_spread', float, 0.0, 'robots start within this many s of each other '
                     "(seeds.start_offsets; the engine's real-robot stand-in: 2)", 's',
                     lo=0.0, hi=3600.0)
@@ -41,12 +43,19 @@ SPEC = Spec(
     # the orchestrator needs no /clock every step: every 16 steps costs the lockstep less
     sim.CLOCK_EVERY.but(default=16),
     Param('record', bool, False, "record the run's topics to OUT/bag (MCAP, rosbag2 layout)"),
+    Param('prefix', str, '', "command put before every child's (shell words; {name} = the "
+          "child's name: arena_sim, relpos_emulator, robot_<i>, recorder), e.g. 'ip netns "
+          "exec host_{name}'; it must exec the command"),
 )
 
 
 def check(o):
     """scripts/run's cross-key rules (ConfigError)."""
     robot.check_team(o['robots'], o['particles'], o['neighborhood'])
+    try:
+        prefix_argv(o['prefix'], 'robot_0')
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
 
 
 BAG = Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<time>)')

@@ -61,7 +61,7 @@ class SwarmRun:
         self.out = os.path.abspath(opts.out)
         os.makedirs(self.out, exist_ok=True)
         os.makedirs(os.path.join(self.out, 'state'), exist_ok=True)
-        self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'))
+        self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'), opts.prefix)
         self.state_dir = os.path.join(self.out, 'state')
         self.tap_dir = os.path.join(self.state_dir, 'taps')    # --record: the simulator's taps
         self.interrupted = False
@@ -293,7 +293,8 @@ class SwarmRun:
         bag = os.path.join(self.out, 'bag')
         shutil.rmtree(bag, ignore_errors=True)     # a previous run's outputs are replaced
         shutil.rmtree(self.tap_dir, ignore_errors=True)
-        self.rec_procs = ProcessGroup(self.procs.env, os.path.join(self.out, 'logs'))
+        self.rec_procs = ProcessGroup(self.procs.env, os.path.join(self.out, 'logs'),
+                                     self.o.prefix)
         self.procs.settle = RECORD_SETTLE
         self.rec_procs.start('recorder', [executable('dpso_experiments', 'recorder')]
                              + ros_args(dict(robots=self.o.robots, bag=bag,

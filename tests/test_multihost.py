@@ -1,0 +1,100 @@
+"""Robots on separate hosts (issue 14): scripts/run, the simulator, the relative-positioning
+emulator and each of four robots in network namespaces of their own, joined by a bridge, DDS
+discovering by multicast across it (SUBNET, the test's own ROS_DOMAIN_ID), in real time. The
+same configuration runs twice: over clean links, and over links rate-limited until they queue
+and drop (tighter once learning runs) with robot 1's link cut for 4 s in the middle of the third
+of its five evaluations. Learning must complete every iteration and evaluation in both, and
+learn what the headless engine learns for this configuration, within its run-to-run noise.
+
+The longer version with its figures: scripts/bench multihost (dpso_experiments.bench_multihost).
+"""
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from dpso_experiments import engine, multihost, netns, protocol
+
+WHY = netns.unavailable()
+pytestmark = pytest.mark.skipif(bool(WHY), reason=f'network namespaces cannot be made: {WHY}')
+
+CONFIG = dict(robots=4, iterations=2, eval_seconds=6.0, neighborhood='model_a', seed=5)
+ROBOTS = [f'robot_{r}' for r in range(CONFIG['robots'])]
+# [bit/s]: above what each link carries while learning (robot about 100 kbit/s down, the
+# simulator about 200 up), below what DDS discovery sends at start: that queues and drops
+RATES = dict(monitor=256_000, arena_sim=512_000, relpos_emulator=384_000,
+             **{h: 256_000 for h in ROBOTS})
+# from the first finished evaluation on: congestion, the robots' links at their load
+CONGESTED = dict(arena_sim=256_000, **{h: 96_000 for h in ROBOTS})
+CUT = dict(cut_robot=1, cut_after=2, cut_into=1.0, cut_seconds=4.0)
+IR_BYTES = 9 * 4          # nine float32 readings: the least an IrProximity message carries
+NOISE_RUNS = 24           # engine runs of the configuration: the run-to-run noise
+
+
+def engine_spread():
+    """Mean and standard deviation over NOISE_RUNS engine seeds of the last iteration's best
+    and mean personal-best performance."""
+    cfgs = [engine.RunConfig(robots=CONFIG['robots'], particles=CONFIG['robots'],
+                             iterations=CONFIG['iterations'],
+                             eval_seconds=CONFIG['eval_seconds'],
+                             neighborhood=CONFIG['neighborhood'], final=False, seed=s)
+            for s in range(100, 100 + NOISE_RUNS)]
+    last = np.array([[o['history'][-1]['best'], o['history'][-1]['mean']]
+                     for o in engine.run_batch(cfgs)])
+    return last.mean(axis=0), last.std(axis=0, ddof=1)
+
+
+def our_namespaces(tag):
+    names = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
+    return [n for n in names.split() if n.startswith(f'{netns.PREFIX}{tag}')]
+
+
+def check_learning(result, label):
+    s = result['summary']
+    assert result['returncode'] == 0 and s is not None, f'{label}: {result["returncode"]}'
+    assert s['status'] == 'completed', (label, s['status'])
+    assert s['iterations_completed'] == CONFIG['iterations'], label
+    assert [h['iteration'] for h in s['history']] == list(range(CONFIG['iterations'] + 1))
+    plan = protocol.evaluation_plan(CONFIG['robots'], CONFIG['robots'], CONFIG['iterations'])
+    assert s['evaluations'] == sum(plan), (label, s['evaluations'])
+    return s['history'][-1]
+
+
+def test_learning_over_a_lossy_network_with_a_cut_link(tmp_path, ros_env):
+    netns.remove_stale()
+    tag = str(os.getpid())
+    clean = multihost.run(multihost.Scenario(**CONFIG), str(tmp_path / 'clean'), ros_env,
+                          tag + 'c')
+    assert our_namespaces(tag + 'c') == []
+    faulty = multihost.run(multihost.Scenario(**CONFIG, rates=RATES, learning_rates=CONGESTED,
+                                              **CUT), str(tmp_path / 'faulty'), ros_env,
+                           tag + 'f')
+    assert our_namespaces(tag + 'f') == []       # every namespace, veth and bridge is gone
+    (tmp_path / 'multihost.json').write_text(json.dumps(dict(clean=clean, faulty=faulty)))
+
+    # the traffic went over the links: the simulator's carried every robot's readings
+    steps = faulty['summary']['sim_seconds'] / 0.064
+    assert faulty['links']['arena_sim']['up']['bytes'] > CONFIG['robots'] * steps * IR_BYTES
+    # the limits bit: every rate-limited link queued, and the network dropped packets
+    for host in RATES:
+        assert faulty['links'][host]['up']['overlimits'] > 0, host
+    drops = sum(faulty['links'][h][d]['drops'] for h in RATES for d in ('up', 'down'))
+    assert drops > 100, faulty['links']
+    assert faulty['congestion']['at'] < faulty['cut']['start']
+    # the cut came in the middle of robot 1's third evaluation and lasted its 4 s
+    cut = faulty['cut']
+    assert cut['evaluations_done'] == CUT['cut_after']
+    assert cut['end'] - cut['start'] >= CUT['cut_seconds']
+    assert faulty['gap_restarts'][CUT['cut_robot']] >= 1    # it lost that evaluation's readings
+
+    # learning completed every iteration, every evaluation, on both networks ...
+    last = {label: check_learning(r, label) for label, r in (('clean', clean),
+                                                              ('faulty', faulty))}
+    # ... and learned what the engine learns for this configuration, within its noise
+    mean, sd = engine_spread()
+    for label, h in last.items():
+        for k, (what, m, s) in enumerate(zip(('best', 'mean'), mean, sd)):
+            assert h[what] >= m - 3 * s, (label, what, h[what], m, s)
+    assert abs(last['faulty']['best'] - last['clean']['best']) <= 3 * np.sqrt(2) * sd[0]
