@@ -21,14 +21,7 @@ WHY = netns.unavailable()
 pytestmark = pytest.mark.skipif(bool(WHY), reason=f'network namespaces cannot be made: {WHY}')
 
 CONFIG = dict(robots=4, iterations=2, eval_seconds=6.0, neighborhood='model_a', seed=5)
-ROBOTS = [f'robot_{r}' for r in range(CONFIG['robots'])]
-# [bit/s]: above what each link carries while learning (robot about 100 kbit/s down, the
-# simulator about 200 up), below what DDS discovery sends at start: that queues and drops
-RATES = dict(monitor=256_000, arena_sim=512_000, relpos_emulator=384_000,
-             **{h: 256_000 for h in ROBOTS})
-# from the first finished evaluation on: congestion, the robots' links at their load
-CONGESTED = dict(arena_sim=256_000, **{h: 96_000 for h in ROBOTS})
-CUT = dict(cut_robot=1, cut_after=2, cut_into=1.0, cut_seconds=4.0)
+CUT_ROBOT, CUT_SECONDS = 1, 4.0
 IR_BYTES = 9 * 4          # nine float32 readings: the least an IrProximity message carries
 NOISE_RUNS = 24           # engine runs of the configuration: the run-to-run noise
 
@@ -68,9 +61,12 @@ def test_learning_over_a_lossy_network_with_a_cut_link(tmp_path, ros_env):
     clean = multihost.run(multihost.Scenario(**CONFIG), str(tmp_path / 'clean'), ros_env,
                           tag + 'c')
     assert our_namespaces(tag + 'c') == []
-    faulty = multihost.run(multihost.Scenario(**CONFIG, rates=RATES, learning_rates=CONGESTED,
-                                              **CUT), str(tmp_path / 'faulty'), ros_env,
-                           tag + 'f')
+    # links rate-limited: 256 kbit/s a robot, 512 the simulator, 384 the emulator, the robots
+    # at 112 and the simulator at 256 once learning runs (a robot's link carries about 90
+    # kbit/s down then, the simulator's 200 up; discovery at start sends more)
+    lossy = multihost.lossy(multihost.Scenario(**CONFIG), 256_000, 112_000, CUT_ROBOT,
+                            CUT_SECONDS)
+    faulty = multihost.run(lossy, str(tmp_path / 'faulty'), ros_env, tag + 'f')
     assert our_namespaces(tag + 'f') == []       # every namespace, veth and bridge is gone
     (tmp_path / 'multihost.json').write_text(json.dumps(dict(clean=clean, faulty=faulty)))
 
@@ -78,16 +74,16 @@ def test_learning_over_a_lossy_network_with_a_cut_link(tmp_path, ros_env):
     steps = faulty['summary']['sim_seconds'] / 0.064
     assert faulty['links']['arena_sim']['up']['bytes'] > CONFIG['robots'] * steps * IR_BYTES
     # the limits bit: every rate-limited link queued, and the network dropped packets
-    for host in RATES:
+    for host in lossy.rates:
         assert faulty['links'][host]['up']['overlimits'] > 0, host
-    drops = sum(faulty['links'][h][d]['drops'] for h in RATES for d in ('up', 'down'))
+    drops = sum(faulty['links'][h][d]['drops'] for h in lossy.rates for d in ('up', 'down'))
     assert drops > 100, faulty['links']
     assert faulty['congestion']['at'] < faulty['cut']['start']
     # the cut came in the middle of robot 1's third evaluation and lasted its 4 s
     cut = faulty['cut']
-    assert cut['evaluations_done'] == CUT['cut_after']
-    assert cut['end'] - cut['start'] >= CUT['cut_seconds']
-    assert faulty['gap_restarts'][CUT['cut_robot']] >= 1    # it lost that evaluation's readings
+    assert cut['evaluations_done'] == 2
+    assert cut['end'] - cut['start'] >= CUT_SECONDS
+    assert faulty['gap_restarts'][CUT_ROBOT] >= 1    # it lost that evaluation's readings
 
     # learning completed every iteration, every evaluation, on both networks ...
     last = {label: check_learning(r, label) for label, r in (('clean', clean),

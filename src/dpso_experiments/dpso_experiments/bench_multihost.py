@@ -6,7 +6,7 @@ completed and the learned performance beside the clean run's; last, the faulty r
 performance minus the clean run's as `multihost_best_delta: <value>`.
 
     python -m dpso_experiments.bench_multihost [--robots 4] [--iterations 10]
-        [--eval-seconds 30] [--robot-rate 256000] [--congested-rate 96000]
+        [--eval-seconds 30] [--robot-rate 256000] [--congested-rate 112000]
         [--cut-seconds 8] [--mode realtime|lockstep] [--out DIR]
 
 Needs root (network namespaces); takes about (2 x iterations + 1) x (eval + 3 s) twice.
@@ -22,20 +22,12 @@ from . import multihost, netns
 
 
 def _scenarios(a):
-    robots = [f'robot_{r}' for r in range(a.robots)]
-    base = dict(robots=a.robots, iterations=a.iterations, eval_seconds=a.eval_seconds,
-                neighborhood=a.neighborhood, seed=a.seed, mode=a.mode,
-                timeout=60 + 4 * (2 * a.iterations + 1) * (a.eval_seconds + 3.0))
-    rates = dict(monitor=a.robot_rate, arena_sim=a.robot_rate * a.robots // 2,
-                 **{h: a.robot_rate for h in robots})
-    congested = dict(arena_sim=a.congested_rate * a.robots * 2 // 3,
-                     **{h: a.congested_rate for h in robots})
-    if a.neighborhood != 'lbest':
-        rates['relpos_emulator'] = a.robot_rate * a.robots * 3 // 8
-    faulty = dict(base, rates=rates, learning_rates=congested, cut_robot=1,
-                  cut_after=min(2, 2 * a.iterations), cut_into=a.eval_seconds / 4,
-                  cut_seconds=a.cut_seconds)
-    return multihost.Scenario(**base), multihost.Scenario(**faulty)
+    clean = multihost.Scenario(
+        robots=a.robots, iterations=a.iterations, eval_seconds=a.eval_seconds,
+        neighborhood=a.neighborhood, seed=a.seed, mode=a.mode,
+        timeout=60 + 4 * (2 * a.iterations + 1) * (a.eval_seconds + 3.0))
+    return clean, multihost.lossy(clean, a.robot_rate, a.congested_rate,
+                                  cut_seconds=a.cut_seconds)
 
 
 def _print_links(r):
@@ -74,7 +66,7 @@ def main(argv=None):
     ap.add_argument('--seed', type=int, default=5)
     ap.add_argument('--robot-rate', type=int, default=256_000,
                     help='a robot link [bit/s] (the others scaled from it)')
-    ap.add_argument('--congested-rate', type=int, default=96_000,
+    ap.add_argument('--congested-rate', type=int, default=112_000,
                     help='a robot link [bit/s] from the first evaluation on')
     ap.add_argument('--cut-seconds', type=float, default=8.0)
     ap.add_argument('--mode', default='realtime', choices=('realtime', 'lockstep'))

@@ -14,7 +14,7 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from . import netns
 
@@ -45,6 +45,23 @@ class Scenario:
     def hosts(self):
         return (['monitor', 'arena_sim'] + (['relpos_emulator'] if self.neighborhood != 'lbest'
                                             else []) + [f'robot_{r}' for r in range(self.robots)])
+
+
+def lossy(scn, robot_rate=256_000, congested_rate=112_000, cut_robot=1, cut_seconds=4.0):
+    """scn over a network like a busy WiFi: every link rate-limited from the start (robot_rate
+    [bit/s] per robot and the monitor, the simulator robots / 2 times that, the emulator 3/8
+    robots times: above what each carries while learning, below what DDS discovery sends at
+    start), the robots' links at congested_rate and the simulator's at half its rate from the
+    first finished evaluation on, and robot cut_robot's link cut for cut_seconds, from a sixth
+    into its third evaluation."""
+    robots = [f'robot_{r}' for r in range(scn.robots)]
+    rates = dict(monitor=robot_rate, arena_sim=robot_rate * scn.robots // 2,
+                 **{h: robot_rate for h in robots})
+    if scn.neighborhood != 'lbest':
+        rates['relpos_emulator'] = robot_rate * scn.robots * 3 // 8
+    congested = dict(arena_sim=rates['arena_sim'] // 2, **{h: congested_rate for h in robots})
+    return replace(scn, rates=rates, learning_rates=congested, cut_robot=cut_robot,
+                   cut_after=2, cut_into=scn.eval_seconds / 6, cut_seconds=cut_seconds)
 
 
 def _evaluations_done(out, robot):
