@@ -11,6 +11,8 @@ The longer version with its figures: scripts/bench multihost (dpso_experiments.b
 import json
 import os
 import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -42,6 +44,68 @@ def engine_spread():
 def our_namespaces(tag):
     names = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
     return [n for n in names.split() if n.startswith(f'{netns.PREFIX}{tag}')]
+
+
+UDP_COUNT = """
+import socket, sys, time
+r = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+r.bind(('', 9999))
+r.settimeout(0.5)
+n = 0
+try:
+    while True:
+        r.recv(2000)
+        n += 1
+except socket.timeout:
+    print(n)
+"""
+UDP_SEND = """
+import socket, sys
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+for _ in range(int(sys.argv[2])):
+    try:
+        s.sendto(b'x' * 1000, (sys.argv[1], 9999))
+    except OSError:
+        pass
+"""
+
+
+def datagrams(net, src, dst, count):
+    """Datagrams of 1000 bytes sent from src to dst in one burst, and how many arrived."""
+    rx = subprocess.Popen(net.prefix(dst) + [sys.executable, '-c', UDP_COUNT],
+                          stdout=subprocess.PIPE, text=True)
+    time.sleep(0.3)
+    subprocess.run(net.prefix(src) + [sys.executable, '-c', UDP_SEND, net.address(dst),
+                                      str(count)], check=True, timeout=30)
+    return int(rx.communicate(timeout=30)[0])
+
+
+def test_links_limit_cut_and_restore_and_every_namespace_goes():
+    tag = f'{os.getpid()}n'
+    try:
+        with netns.Network(tag, ['a', 'b']) as net:
+            assert datagrams(net, 'a', 'b', 50) == 50
+            net.cut('b')
+            assert datagrams(net, 'a', 'b', 50) == 0
+            net.restore('b')
+            assert datagrams(net, 'a', 'b', 50) == 50
+            # 100 kbit/s, a 3000-byte queue: a burst of 50 kB mostly drops, and tc says so
+            net.limit('a', 100_000, 1500, 3000)
+            got = datagrams(net, 'a', 'b', 50)
+            up = net.stats('a')['up']
+            assert got < 10 and up['drops'] >= 50 - got - 3, (got, up)
+            assert up['qdisc'] == 'tbf'
+            raise KeyError('a failure inside')
+    except KeyError:
+        pass
+    assert our_namespaces(tag) == []
+    # a namespace left by a process that is gone is removed; a live one's is not
+    dead = f'{netns.PREFIX}4194999_x'
+    subprocess.run(['ip', 'netns', 'add', dead], check=True)
+    with netns.Network(f'{os.getpid()}m', ['a']) as net:
+        netns.remove_stale()
+        names = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
+        assert dead not in names and net.ns('a') in names
 
 
 def check_learning(result, label):

@@ -107,7 +107,10 @@ def _sampler(net, hosts, t0, samples, stop, period):
     while not stop.wait(period):
         row = {}
         for h in hosts:
-            st = net.stats(h)
+            try:
+                st = net.stats(h)
+            except netns.NetnsError:        # a host going away at the end
+                return
             row[h] = (st['up']['drops'], st['down']['drops'], st['up']['link_bytes'],
                       st['down']['link_bytes'])
         samples.append((round(time.monotonic() - t0, 1), row))

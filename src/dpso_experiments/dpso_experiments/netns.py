@@ -12,6 +12,7 @@ iproute2; pure Python otherwise (no ROS).
 """
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -55,8 +56,8 @@ def remove_stale():
         name = line.split()[0] if line.split() else ''
         if not name.startswith(PREFIX):
             continue
-        pid = name[len(PREFIX):].split('_')[0].split('x')[0]
-        if pid.isdigit() and not os.path.exists(f'/proc/{pid}'):
+        pid = re.match(r'\d*', name[len(PREFIX):]).group()
+        if pid and not os.path.exists(f'/proc/{pid}'):
             _ip('ip', 'netns', 'del', name, check=False)
 
 
