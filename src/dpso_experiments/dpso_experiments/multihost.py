@@ -128,7 +128,8 @@ def _gap_restarts(out, robot):
 def run(scn, out, env, tag):
     """One run; returns {'returncode', 'summary', 'links': {host: tbf and link counters},
     'cut': {start, end [s from the run's start], evaluations_done}, 'gap_restarts': {robot: n},
-    'timeline': [(s, {host: (up, down drops, up, down bytes)})], 'wall_seconds'}. env: the processes' environment (its own ROS_DOMAIN_ID); tag: unique
+    'timeline': [(s, {host: (up, down drops, up, down bytes)})], 'congestion': {at},
+    'wall_seconds'}. env: the processes' environment (its own ROS_DOMAIN_ID); tag: unique
     names (it must start with this process's pid). Every process, namespace and link goes
     when it returns, also on failure."""
     env = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', PYTHONUNBUFFERED='1')
