@@ -11,6 +11,7 @@ checkpoint in OUT/state; counted in summary.json "restarts"); stop ends the run.
 Imports launch and launch_ros: only where they are installed (a ROS 2 Jazzy install)."""
 import json
 import os
+import shlex
 import shutil
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
@@ -26,6 +27,7 @@ from launch_ros.actions import Node
 from dpso_robot.signing import provision_run
 
 from . import run_nodes
+from .processes import prefix_argv
 from .results import RunResults
 from .spec import LAUNCH, check, launch_text
 
@@ -89,6 +91,9 @@ class LaunchRun:
         """A node action from (child name, package, executable, parameters, extra), with the
         handlers that follow its process."""
         name, package, executable, params, kw = spec
+        if self.o.get('prefix'):      # launch_ros runs it as shell words before the command
+            kw = dict(kw, prefix=' '.join(shlex.quote(w) for w in
+                                          prefix_argv(self.o['prefix'], name)))
         node = Node(package=package, executable=executable, output='screen',
                     parameters=params_file(package) + [params], **kw)
         self.spec_of[node] = spec

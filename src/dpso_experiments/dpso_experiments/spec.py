@@ -4,11 +4,12 @@ concept: a flag is its key with dashes (--final-select-repeats <-> final_select_
 node parameter of the same concept has the same name. check() holds the cross-key rules."""
 from arena_sim import obstacles as obst
 from arena_sim import spec as sim
-from dpso_common.config import OCCLUSION, ROBOTS, SEED, Param, Spec
+from dpso_common.config import OCCLUSION, ROBOTS, SEED, ConfigError, Param, Spec
 from dpso_robot import spec as robot
 from relpos_emulator import spec as relpos
 
 from . import continuous
+from .processes import prefix_argv
 
 SYNC_SPREAD = Param('sync_spread', float, 0.0, 'robots start within this many s of each other '
                     "(seeds.start_offsets; the engine's real-robot stand-in: 2)", 's',
@@ -61,6 +62,9 @@ SPEC = Spec(
     sim.CLOCK_EVERY.but(default=16),
     Param('record', bool, False, "record the run's topics to OUT/bag (MCAP, rosbag2 layout)"),
     CONTINUOUS, OBSTACLES_AT, OBSTACLES_MOVE_AT, OBSTACLES, OBSTACLE_RADIUS,
+    Param('prefix', str, '', "command put before every child's (shell words; {name} = the "
+          "child's name: arena_sim, relpos_emulator, robot_<i>, recorder), e.g. 'ip netns "
+          "exec host_{name}'; it must exec the command"),
 )
 
 
@@ -69,6 +73,10 @@ def check(o):
     robot.check_team(o['robots'], o['particles'], o['neighborhood'])
     if o.get('continuous'):
         continuous.check(o, o['iterations'])
+    try:
+        prefix_argv(o['prefix'], 'robot_0')
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
 
 
 BAG = Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<time>)')

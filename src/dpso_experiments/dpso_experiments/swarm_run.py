@@ -62,7 +62,7 @@ class SwarmRun:
         self.out = os.path.abspath(opts.out)
         os.makedirs(self.out, exist_ok=True)
         os.makedirs(run_nodes.state_dir(self.out), exist_ok=True)
-        self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'))
+        self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'), opts.prefix)
         self.tap_dir = run_nodes.tap_dir(self.out)    # --record: the simulator's taps
         self.interrupted = False
         self.results = RunResults(self.out, vars(opts))    # its restarts: summary.json's
@@ -233,7 +233,8 @@ class SwarmRun:
         params = run_nodes.recorder_params(vars(self.o), self.out)
         shutil.rmtree(params['bag'], ignore_errors=True)   # a previous run's are replaced
         shutil.rmtree(self.tap_dir, ignore_errors=True)
-        self.rec_procs = ProcessGroup(self.procs.env, os.path.join(self.out, 'logs'))
+        self.rec_procs = ProcessGroup(self.procs.env, os.path.join(self.out, 'logs'),
+                                     self.o.prefix)
         self.procs.settle = RECORD_SETTLE
         self.rec_procs.start('recorder', [executable('dpso_experiments', 'recorder')]
                              + ros_args(params))
