@@ -211,7 +211,8 @@ def _simulate(schedules, world, teleports, dt, relpos=None, on_events=None, posi
     """Run the stepper protocol on A arenas of n robots until every schedule is done.
 
     schedules: A * n (arena-major); teleports: per arena, one stream per robot; relpos: per
-    arena, a _RelPos or None; on_events(a, events with robot indices local to arena a);
+    arena, a _RelPos or None; on_events(a, events with robot indices local to arena a)
+    returns the robots (local indices) that must realign with the swarm (Agent.realign) or None;
     positions: per arena, a list to append [time, poses] to once per simulated second, or None;
     start: per robot, its first reading; on_step(world), if given, sees every control step's
     poses (those of its readings). Returns the stepper."""
@@ -244,7 +245,19 @@ def _simulate(schedules, world, teleports, dt, relpos=None, on_events=None, posi
             for g, e in events:
                 by_arena.setdefault(g // n, []).append((g % n, e))
             for a, ev in by_arena.items():
-                on_events(a, ev)
+                due = list(on_events(a, ev) or ())
+                while due:      # robots that fell behind join the swarm's exchange window
+                    j = due.pop(0)
+                    g = a * n + j
+                    if not schedules[g].realign_due():
+                        continue
+                    # the broadcast and the realignment are of this same step: 0 s elapsed
+                    seg, more = schedules[g].realign(0)
+                    cmd[g] = st.replace_segment(g, seg)
+                    if seg.reposition:
+                        rep.append(g)
+                    due += [k for k in on_events(a, [(j, e) for e in more]) or ()
+                            if k not in due]
         for g in rep:
             world.teleport_random(g // n, g % n, teleports[g // n][g % n])
         if positions is not None and world.step_count % pos_every == 0:
@@ -287,7 +300,8 @@ class _Learning:
             self.progress(k, cfg.iterations)
 
     def on_events(self, events):
-        agents, n = self.agents, self.cfg.robots
+        """Returns the robots that must realign (those that fell behind the swarm)."""
+        agents, due = self.agents, []
         for i, e in events:
             if e.kind == 'evaluated':
                 d = e.data
@@ -298,13 +312,20 @@ class _Learning:
                 for j, a in enumerate(agents):
                     if j != i:
                         for rec in e.data['records']:
-                            a.learner.receive(rec)
-                k = agents[i].learner.iteration
-                self.done_iter[k] = self.done_iter.get(k, 0) + 1
-                if self.done_iter[k] == n:
-                    self.record_iteration(k)
+                            a.hear(rec)
+                self._done(agents[i].learner.iteration)
+                due += [j for j, a in enumerate(agents) if j != i and a.realign_due()]
+            elif e.kind == 'realigned':
+                for k in e.data['skipped']:     # iterations robot i will never broadcast
+                    self._done(k)
             elif e.kind == 'selected':
                 self.selection.update(e.data['means'])
+        return list(dict.fromkeys(due))
+
+    def _done(self, k):
+        self.done_iter[k] = self.done_iter.get(k, 0) + 1
+        if self.done_iter[k] == self.cfg.robots:
+            self.record_iteration(k)
 
 
 def _batch_key(cfg):

@@ -17,6 +17,8 @@ import numpy as np
 
 from dpso_common.khepera import MAX_WHEEL_SPEED
 
+from .realign import SwarmProgress
+
 SHUFFLES = ('random_walk', 'reposition', 'none')
 
 
@@ -29,12 +31,15 @@ class AgentConfig:
                                   # 'none' (stand still: the next evaluation starts where this ended)
     final_repeats: int = 5        # final selection: evaluations of each candidate (0 = skip)
     max_speed: float = MAX_WHEEL_SPEED   # [m/s]
+    realign_iterations: int = 1   # realign when the swarm is this many iterations ahead (0: never)
 
     def __post_init__(self):
         if self.shuffle not in SHUFFLES:
             raise ValueError(f'shuffle must be one of {SHUFFLES}, not {self.shuffle!r}')
-        if self.iterations < 0 or self.eval_seconds <= 0 or self.shuffle_seconds < 0:
-            raise ValueError('iterations >= 0, eval_seconds > 0, shuffle_seconds >= 0')
+        if self.iterations < 0 or self.eval_seconds <= 0 or self.shuffle_seconds < 0 or \
+                self.realign_iterations < 0:
+            raise ValueError('iterations >= 0, eval_seconds > 0, shuffle_seconds >= 0, '
+                             'realign_iterations >= 0')
 
 
 @dataclass
@@ -52,7 +57,7 @@ class Segment:
 
 @dataclass
 class Event:
-    kind: str      # 'evaluated' | 'broadcast' | 'moved' | 'checkpoint' | 'selected'
+    kind: str      # 'evaluated' | 'broadcast' | 'moved' | 'checkpoint' | 'selected' | 'realigned'
     data: dict = field(default_factory=dict)
 
 
@@ -69,11 +74,51 @@ class Agent:
         self.neighbourhoods = {}          # particle id -> particles used at the last move
         self._ranges_at_end = None
         self._current = None
+        # the team size: every robot manages as many particles (learner.assign_particles)
+        self.progress = SwarmProgress(learner.robot_id,
+                                      learner.params.swarm_size // len(learner.particles))
 
     # --- inputs from the caller ---------------------------------------------
     def set_ranges(self, ranges):
         """Latest relative-positioning measurement {robot id: range [m]}."""
         self.ranges = dict(ranges)
+
+    def hear(self, record, stamp=0):
+        """Another robot's BestRecord, broadcast at `stamp` [ns]: to the learner and to the
+        swarm's progress. Returns whether the learner kept it."""
+        self.progress.hear(record.robot_id, record.iteration, stamp)
+        return self.learner.receive(record)
+
+    # --- realigning with the swarm -----------------------------------------------
+    def realign_due(self):
+        """Is the swarm realign_iterations or more iterations ahead of this robot's learning?
+        (Only once every own particle has a personal best: before, it cannot move.)"""
+        k = self.cfg.realign_iterations
+        if k <= 0 or self.stage != 'learning' or \
+                self.progress.highest - self.learner.iteration < k:     # the every-time case
+            return False
+        cur = self.progress.current()
+        return cur is not None and min(cur[0], self.cfg.iterations) - self.learner.iteration >= k \
+            and self.learner.can_skip()
+
+    def realign(self, now):
+        """Join the swarm's exchange window: the iteration in progress is dropped, the learner
+        stands at the end of the swarm's iteration (RobotLearner.skip_to), the own bests go out
+        again, and the window lasts what is left of the swarm's (it began at the quorum's
+        stamp; `now` [ns] is this robot's time). Returns (segment, events) like finish()."""
+        target, stamp = self.progress.current()
+        target = min(target, self.cfg.iterations)
+        lr = self.learner
+        skipped = list(range(lr.iteration + (lr.phase == 'move'), target))
+        info = {'from': lr.iteration, 'to': target, 'skipped': skipped}
+        records = lr.skip_to(target)
+        elapsed = min(max((now - stamp) * 1e-9, 0.0), self.cfg.shuffle_seconds)
+        self._ranges_at_end = self.ranges
+        seg = self._shuffle(exchange=True)
+        seg.duration = self.cfg.shuffle_seconds - elapsed
+        info['elapsed'] = elapsed
+        return seg, [Event('realigned', info), Event('broadcast', {'records': records}),
+                     Event('checkpoint')]
 
     # --- the timeline ------------------------------------------------------
     def start(self):

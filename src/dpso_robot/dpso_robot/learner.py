@@ -129,6 +129,33 @@ class RobotLearner:
         self.phase = 'move'
         return records
 
+    def can_skip(self):
+        """Every own particle has a personal best (it was evaluated once): it can move."""
+        return all(p.best_position is not None for p in self.particles.values())
+
+    def skip_to(self, iteration):
+        """The robot fell behind: drop the iteration in progress (its scores so far) and stand
+        where the swarm stands, at the end of `iteration`'s evaluations (phase 'move'). The
+        particles keep their positions and personal bests (the skipped iterations evaluate
+        nothing) and move with the others at the end of the window. Returns the own
+        BestRecords, of `iteration`, to broadcast (also stored)."""
+        iteration = int(iteration)
+        if iteration < self.iteration or (iteration == self.iteration and self.phase == 'move'):
+            raise ValueError(f'skip_to({iteration}) from iteration {self.iteration} '
+                             f'({self.phase}): not ahead')
+        if not self.can_skip():
+            raise RuntimeError('skip_to() before every own particle has a personal best')
+        self._scores = {}
+        self.iteration, self.phase = iteration, 'move'
+        records = []
+        for pid in sorted(self.particles):
+            p = self.particles[pid]
+            rec = BestRecord(pid, self.robot_id, iteration, p.best_position.copy(),
+                             p.best_performance, p.best_count)
+            self.known_bests[pid] = rec
+            records.append(rec)
+        return records
+
     # --- communication and movement --------------------------------------
     def receive(self, record):
         """Store another particle's best if not own and at least as new as the known one."""

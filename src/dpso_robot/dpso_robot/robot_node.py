@@ -11,7 +11,6 @@ speeds, so wheel encoders (joint_states) are for odometry and bags, not for this
 """
 import os
 import time
-from collections import OrderedDict
 
 import numpy as np
 from geometry_msgs.msg import TwistStamped
@@ -33,8 +32,9 @@ from . import relpos_rounds, signing, validation
 from .agent import Agent, AgentConfig, FixedSchedule
 from .learner import BestRecord, RobotLearner, assign_particles
 from .pso import PsoParams
+from .relpos_buffer import RangeBuffer
 from .spec import SPEC, check
-from .stamps import OLD, REPEAT, STAND_STILL, StampGuard
+from .stamps import FUTURE, OLD, REPEAT, STAND_STILL, StampGuard, in_future
 from .state import load_latest_good, save_state
 from .stepper import SwarmStepper
 
@@ -83,7 +83,8 @@ class RobotNode(Node):
         cfg = AgentConfig(iterations=int(p['iterations']), eval_seconds=float(p['eval_seconds']),
                           shuffle_seconds=float(p['shuffle_seconds']), shuffle=p['shuffle'],
                           final_repeats=int(p['final_select_repeats']),
-                          max_speed=float(p['max_speed']))
+                          max_speed=float(p['max_speed']),
+                          realign_iterations=int(p['realign_iterations']))
         self.cfg = cfg
         if p['task'] == 'test':
             seed = seeds.final_test_seed(p['seed'], p['final_test'])   # checked by the spec
@@ -110,16 +111,22 @@ class RobotNode(Node):
             self.create_subscription(RelativePositions, 'relative_positions', self.on_relpos,
                                      qos.SENSOR_SUB)
         self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose')
-        self.relpos = OrderedDict()      # stamp [ns] -> {robot id: range [m]}, the latest few
+        self.relpos = RangeBuffer(RELPOS_KEPT, float(p['relpos_max_age']))
         self._deferred = None            # (msg, stamp, wall time) of a reading held back
         self.lockstep_timeouts = 0
         if float(p['lockstep_wait']) > 0:
             self.create_timer(0.1, self._check_wait,     # lockstep_wait is seconds: 0.1 s will do
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.stamps = StampGuard(float(p['control_dt']), float(p['start_time']))
+        self.stamps = StampGuard(float(p['control_dt']), float(p['start_time']),
+                                 max_gap=float(p['max_reading_gap']),
+                                 future_tolerance=float(p['future_tolerance']))
         self.last_cmd = (0.0, 0.0)
         self.readings = 0
         self.time_base_resets = 0
+        self.gaps_bridged = 0            # short gaps in the readings, the evaluation went on
+        self.gaps_restarted = 0          # longer ones: the evaluation restarted
+        self.realignments = 0            # times this robot skipped to the swarm's iteration
+        self.relpos_stale = 0            # segment ends whose relative positions were stale
         diagnostics.publish_periodically(self, self._diagnostics)
         self.create_timer(REJECTIONS_WRITE_PERIOD, self.rejections.maybe_write,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))   # wall time
@@ -188,6 +195,10 @@ class RobotNode(Node):
                                        iteration=getattr(self.learner, 'iteration', 0),
                                        readings=self.readings, signed=self.signer is not None,
                                        time_base_resets=self.time_base_resets,
+                                       gaps_bridged=self.gaps_bridged,
+                                       gaps_restarted=self.gaps_restarted,
+                                       realignments=self.realignments,
+                                       relpos_stale=self.relpos_stale,
                                        writes_dropped=w.dropped))]
 
     # --- inputs ----------------------------------------------------------------
@@ -196,25 +207,36 @@ class RobotNode(Node):
         self.get_logger().warn(f'rejected input ({reason}); counts so far: {self.rejected}',
                                throttle_duration_sec=5.0)
 
+    def _now(self):
+        """This node's clock [ns] (sim time with use_sim_time; 0 before the first /clock)."""
+        return self.get_clock().now().nanoseconds
+
+    def _future(self, stamp, reason):
+        """Reject (count, log) an input stamped more than future_tolerance ahead of our clock."""
+        now = self._now()
+        if not in_future(stamp, now, float(self.p['future_tolerance'])):
+            return False
+        self._reject(reason)
+        self.get_logger().warn(f'{reason}: stamped {(stamp - now) * 1e-9:.3f} s ahead of this '
+                               f'node\'s clock (future_tolerance {self.p["future_tolerance"]} s)',
+                               throttle_duration_sec=5.0)
+        return True
+
     def on_relpos(self, msg):
         bad = validation.check_relative_positions(msg.ids, msg.ranges, msg.bearings,
                                                   int(self.p['robots']))
         if bad:
             return self._reject(bad)
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self.relpos and stamp < next(reversed(self.relpos)):
-            self.relpos.clear()           # a new time base (the board or simulator restarted)
-        self.relpos[stamp] = {int(i): float(r) for i, r in zip(msg.ids, msg.ranges)}
-        while len(self.relpos) > RELPOS_KEPT:
-            self.relpos.popitem(last=False)
+        if self._future(stamp, 'relpos_future_stamp'):
+            return
+        # a measurement older than the newest kept is a new time base: the buffer restarts
+        self.relpos.add(stamp, {int(i): float(r) for i, r in zip(msg.ids, msg.ranges)})
         self._release()
 
     def _ranges_at(self, stamp):
         """The latest relative positions measured at or before `stamp` [ns] (None: none)."""
-        for t in reversed(self.relpos):
-            if t <= stamp:
-                return t, self.relpos[t]
-        return None
+        return self.relpos.latest_at(stamp)
 
     def _must_wait(self, stamp):
         """Lockstep: does the reading at `stamp` end a segment that needs relative positions or
@@ -267,16 +289,25 @@ class RobotNode(Node):
             return
         # what it says (validation.py, cheap), then who sent it (signature, rate, replay:
         # signing.py): garbage costs no signature verification
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         bad = validation.check_particle_best(
             msg.robot_id, msg.particle_id, msg.iteration, msg.position, msg.performance,
             msg.evaluations, self.owner_of, self.learner.iteration, int(self.p['particles']),
             int(self.p['robots'])) or self.verifier.check(msg)
+        if bad == 'iteration_out_of_window' and msg.iteration > self.learner.iteration and \
+                self.verifier.check(msg) is None:
+            # too far ahead to enter our swarm's state, but an authentic sign that we fell
+            # behind: it counts towards realigning (agent.realign_due)
+            self.verifier.commit(msg)
+            self.schedule.progress.hear(msg.robot_id, msg.iteration, stamp)
         if bad:
             return self._reject(bad)
+        if self._future(stamp, 'best_future_stamp'):
+            return
         self.verifier.commit(msg)
-        self.learner.receive(BestRecord(msg.particle_id, msg.robot_id, msg.iteration,
-                                        np.array(msg.position, dtype=float), msg.performance,
-                                        msg.evaluations))
+        self.schedule.hear(BestRecord(msg.particle_id, msg.robot_id, msg.iteration,
+                                      np.array(msg.position, dtype=float), msg.performance,
+                                      msg.evaluations), stamp)
         self._release()
 
     def on_ir(self, msg):
@@ -288,11 +319,17 @@ class RobotNode(Node):
             if stamp == self._deferred[1]:
                 return                  # repeated while held back: the answer is still to come
             self._release(force=True)   # a newer reading came: go on without what was missing
-        v = self.stamps.check(stamp)
+        v = self.stamps.check(stamp, self._now())
         if v.action == REPEAT:                      # the driver repeated a reading: answer again
             return self._publish_cmd(msg.header.stamp, self.last_cmd)
         if v.action == OLD:
             return self._reject('ir_old_stamp')
+        if v.action == FUTURE:
+            self._reject('ir_future_stamp')
+            return self.get_logger().warn(
+                f'IR reading stamped {v.seconds:.3f} s ahead of this node\'s clock '
+                f'(future_tolerance {self.p["future_tolerance"]} s): rejected',
+                throttle_duration_sec=5.0)
         if v.restart == 'time_base':
             self.get_logger().warn(
                 f'sensor time went back {v.seconds:.3f} s: a new time base (driver or simulator '
@@ -300,9 +337,17 @@ class RobotNode(Node):
             self.time_base_resets += 1
             self.stepper.restart_segment(0)
         elif v.restart == 'gap':
-            self.get_logger().warn(f'sensor data missing for {v.seconds:.2f} s: the evaluation in '
-                                   'progress is discarded and restarted')
+            self.gaps_restarted += 1
+            self.get_logger().warn(f'sensor data missing for {v.seconds:.2f} s (more than '
+                                   f'max_reading_gap {self.p["max_reading_gap"]} s): the '
+                                   'evaluation in progress is discarded and restarted')
             self.stepper.restart_segment(0)
+        elif v.bridged:
+            self.gaps_bridged += 1
+            self.get_logger().info(f'sensor data missing for {v.seconds:.2f} s: gap bridged '
+                                   f'({v.bridged} readings unscored, {self.gaps_bridged} so far)',
+                                   throttle_duration_sec=5.0)
+            self.stepper.skip_readings(0, v.bridged)
         if v.action == STAND_STILL:                 # not started yet
             return self._publish_cmd(msg.header.stamp, (0.0, 0.0))
         if self._must_wait(stamp):
@@ -312,12 +357,16 @@ class RobotNode(Node):
 
     def _step(self, msg, stamp):
         st = self.stepper
-        if self.learner is not None and st.reading > 0 and st.readings_to_next_end <= 1:
-            got = self._ranges_at(stamp)    # a segment ends: the measurement in force now
-            if got is not None:
-                self.schedule.set_ranges(got[1])
+        if self.learner is not None and st.reading > 0 and st.readings_to_next_end <= 1 and \
+                self.p['neighborhood'] != 'lbest':
+            self._set_ranges(stamp)         # a segment ends: the measurement in force now
         cmd, events, repositions = st.on_readings(np.array(msg.proximity, dtype=float)[None])
         self.readings += 1
+        if self.learner is not None and self.schedule.realign_due():
+            seg, more = self.schedule.realign(stamp)
+            cmd = st.replace_segment(0, seg)[None]
+            events = list(events) + [(0, e) for e in more]
+            repositions = [0] if seg.reposition else []
         for _, ev in events:
             self._handle(ev, msg.header.stamp)
         self.last_cmd = (float(cmd[0, 0]), float(cmd[0, 1]))
@@ -330,6 +379,15 @@ class RobotNode(Node):
             self._publish_cmd(msg.header.stamp, self.last_cmd)
         if events or self.readings % int(self.p['status_every']) == 0:
             self._publish_status(msg.header.stamp)
+
+    def _set_ranges(self, stamp):
+        ranges, age = self.relpos.in_force(stamp)
+        if ranges is None and age is not None:
+            self.relpos_stale += 1
+            self.get_logger().warn(f'relative positions {age:.2f} s old at the end of a segment '
+                                   f'(relpos_max_age {self.p["relpos_max_age"]} s): stale, no '
+                                   'neighbours', throttle_duration_sec=5.0)
+        self.schedule.set_ranges(ranges or {})     # none yet, or stale: no neighbours
 
     # --- outputs ----------------------------------------------------------------
     def _publish_cmd(self, stamp, wheels):
@@ -369,6 +427,13 @@ class RobotNode(Node):
             self.write_rejections(force=True)
         elif ev.kind == 'selected':
             self.get_logger().info(f'final selection means: {ev.data["means"]}')
+        elif ev.kind == 'realigned':
+            self.realignments += 1
+            d = ev.data
+            self.get_logger().warn(
+                f'fell behind the swarm: realigned from iteration {d["from"]} to the exchange '
+                f'window of iteration {d["to"]} ({d["elapsed"]:.2f} s into it); iterations '
+                f'{d["skipped"]} skipped')
 
     def _signed(self, m):
         return m if self.signer is None else self.signer.sign(m)

@@ -47,6 +47,19 @@ SPEC = Spec(
           'the relative positions and particle bests it needs (lockstep simulation: the '
           'headless engine\'s numbers); 0 = never wait', 's', lo=0.0, hi=3600.0),
     RELPOS_RATE,
+    # timing that survives a network (docs/DRIVER.md, "Timing over a network")
+    Param('max_reading_gap', float, 1.0, 'longest gap in the IR readings that is bridged: '
+          'the evaluation goes on, the missing readings count as elapsed, unscored; a longer '
+          'gap restarts the evaluation (0 = never bridge)', 's', lo=0.0, hi=60.0),
+    Param('future_tolerance', float, 5.0, "how far ahead of this node's clock a stamp may be "
+          '(IR readings, relative positions, particle bests); further ahead it is rejected. '
+          "With sim time, more than the simulator's /clock period", 's', lo=0.0, hi=1e6),
+    Param('relpos_max_age', float, 1.0, 'relative positions older than this at the end of a '
+          'segment are stale: the robots they saw are no neighbours (Models A and B)', 's',
+          lo=khepera.CONTROL_DT, hi=3600.0),
+    Param('realign_iterations', int, 1, 'realign with the swarm (skip to its exchange window) '
+          'when two other robots (the other one, in a team of two) have broadcast bests this '
+          'many iterations ahead of this robot (0 = never)', lo=0, hi=100000),
     Param('key_dir', str, '', "directory with robot_<id>.key (this robot's, mode 0600) and "
           'keyring.json; "" = sign nothing, accept no particle best'),
     Param('run_nonce', str, '', 'per-run nonce (hex) that every signature covers'),

@@ -67,6 +67,23 @@ class SwarmStepper:
             self._begin(i, self.segments[i])
             self._update_left()
 
+    def replace_segment(self, i, seg):
+        """Robot i leaves its segment in progress for `seg` (a robot that realigned), which
+        starts at the reading just taken. Returns robot i's command for that reading (seg's:
+        shuffle speeds, or 0) [m/s]."""
+        self._begin(i, seg)
+        self._update_left()
+        m = self.max_speed
+        self._scored[i] = np.clip(self._fixed_cmd[i], -m, m)
+        return self._fixed_cmd[i].copy()
+
+    def skip_readings(self, i, k):
+        """k readings of robot i were lost (a bridged gap): they count as elapsed in its
+        segment, unscored; the segment ends at the next reading at the latest."""
+        if self.length[i] > 0 and k > 0:
+            self.count[i] = min(self.count[i] + int(k), self.length[i] - 1)
+            self._update_left()
+
     def on_readings(self, ir):
         """One reading per robot: ir (n, 9) in [0, 1].
 
