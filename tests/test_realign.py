@@ -177,3 +177,18 @@ def test_the_engine_realigns_robots_that_start_iterations_late():
     assert new[first] == 9                     # the first robot evaluated every iteration
     assert min(new) < 9                        # the late ones skipped some
     assert max(starts) - min(starts) > 2 * 1.28
+
+
+def test_the_orchestrators_history_keeps_a_skipped_iterations_best():
+    """scripts/run's history has a row per iteration although a robot that realigned never
+    broadcast the iterations it skipped: its particle's best through them is the one it kept."""
+    from dpso_experiments.monitor import SwarmMonitor
+    m = SwarmMonitor.__new__(SwarmMonitor)      # its bookkeeping only, no ROS
+    m.swarm_size, m.positions = 2, {}
+    m.bests = {0: {0: (0.2, 1, None), 1: (0.3, 1, None)}, 1: {0: (0.4, 2, None)},
+               2: {0: (0.5, 3, None)}, 3: {0: (0.5, 4, None), 1: (0.3, 1, None)},
+               4: {0: (0.6, 5, None)}}
+    rows = m.history()
+    # particle 1 skipped iterations 1 and 2 (its best 0.3 went on), and 4 is not over yet
+    assert [(h['iteration'], h['mean']) for h in rows] == \
+        [(0, 0.25), (1, 0.35), (2, 0.4), (3, 0.4)]

@@ -130,11 +130,17 @@ class SwarmMonitor(Node):
                    if e['phase'] == phase and (kind is None or e['kind'] == kind))
 
     def history(self):
-        """protocol.history_row of every complete iteration (diversity None while some
-        position evaluated in it is missing)."""
+        """protocol.history_row of every complete iteration: every particle's best of it is
+        known, or (its robot realigned with the swarm and skipped it) the one it kept through
+        it, its latest before and one after (diversity None while some position evaluated in
+        it is missing)."""
         out = []
         for it in sorted(self.bests):
-            b = self.bests[it]
+            b = dict(self.bests[it])
+            for p in set(range(self.swarm_size)) - set(b):
+                kept = self._kept_through(p, it)
+                if kept is not None:
+                    b[p] = kept
             if len(b) < self.swarm_size:
                 continue
             pos = self.positions.get(it, {})
@@ -142,6 +148,14 @@ class SwarmMonitor(Node):
                 it, [b[p][0] for p in sorted(b)],
                 [pos[p] for p in sorted(pos)] if len(pos) == self.swarm_size else None))
         return out
+
+    def _kept_through(self, p, it):
+        """Particle p's best at its latest iteration before `it`, when one after `it` is known
+        too (its robot skipped `it`); else None."""
+        before = [k for k in self.bests if k < it and p in self.bests[k]]
+        if not before or not any(k > it and p in self.bests[k] for k in self.bests):
+            return None
+        return self.bests[max(before)][p]
 
     def final_best(self):
         """(performance, particle, position) of the best personal best of the last iteration."""

@@ -191,12 +191,14 @@ class SwarmRun:
         finished = []
 
         def done():
-            if m.done_robots() < o.robots or m.count('learn') < total:
+            if m.done_robots() < o.robots:
                 return False
-            # the last iteration's bests may still be on their way: wait for them (a few s)
+            # the last records and bests may still be on their way: wait for them (a few s;
+            # a robot that realigned with the swarm skipped some evaluations for good)
             if not finished:
                 finished.append(time.monotonic())
-            complete = len(m.bests.get(o.iterations, {})) >= o.particles
+            complete = len(m.bests.get(o.iterations, {})) >= o.particles and \
+                m.count('learn') >= total
             return complete or time.monotonic() - finished[0] > LAST_BESTS_GRACE
         self.wait(done, progress, names)
         bar.close()

@@ -86,8 +86,14 @@ class Agent:
     def hear(self, record, stamp=0):
         """Another robot's BestRecord, broadcast at `stamp` [ns]: to the learner and to the
         swarm's progress. Returns whether the learner kept it."""
-        self.progress.hear(record.robot_id, record.iteration, stamp)
+        self.note_progress(record.robot_id, record.iteration, stamp)
         return self.learner.receive(record)
+
+    def note_progress(self, robot_id, iteration, stamp=0):
+        """Robot `robot_id` broadcast its bests of `iteration` at `stamp` [ns]. An iteration
+        past the last one is no honest robot's: it is ignored."""
+        if iteration <= self.cfg.iterations:
+            self.progress.hear(robot_id, iteration, stamp)
 
     # --- realigning with the swarm -----------------------------------------------
     def realign_due(self):

@@ -293,22 +293,30 @@ class RobotNode(Node):
         bad = validation.check_particle_best(
             msg.robot_id, msg.particle_id, msg.iteration, msg.position, msg.performance,
             msg.evaluations, self.owner_of, self.learner.iteration, int(self.p['particles']),
-            int(self.p['robots'])) or self.verifier.check(msg)
-        if bad == 'iteration_out_of_window' and msg.iteration > self.learner.iteration and \
+            int(self.p['robots']))
+        if bad == 'iteration_out_of_window' and \
+                self.learner.iteration < msg.iteration <= int(self.p['iterations']) and \
                 self.verifier.check(msg) is None:
-            # too far ahead to enter our swarm's state, but an authentic sign that we fell
-            # behind: it counts towards realigning (agent.realign_due)
+            # too far ahead to enter our swarm's state (the window's check is the last), but
+            # an authentic sign that we fell behind: it counts towards realigning
             self.verifier.commit(msg)
-            self.schedule.progress.hear(msg.robot_id, msg.iteration, stamp)
+            self.schedule.note_progress(msg.robot_id, msg.iteration, self._trusted(stamp))
+        bad = bad or self.verifier.check(msg)
         if bad:
             return self._reject(bad)
-        if self._future(stamp, 'best_future_stamp'):
-            return
         self.verifier.commit(msg)
         self.schedule.hear(BestRecord(msg.particle_id, msg.robot_id, msg.iteration,
                                       np.array(msg.position, dtype=float), msg.performance,
-                                      msg.evaluations), stamp)
+                                      msg.evaluations), self._trusted(stamp))
         self._release()
+
+    def _trusted(self, stamp):
+        """A best's stamp for realigning. A best is judged by its iteration, not its stamp:
+        one from a robot still on an older time base (the simulator restarted) is as good, so
+        it is kept, and its stamp, when further ahead of our clock than future_tolerance,
+        counts as now."""
+        now = self._now()
+        return now if in_future(stamp, now, float(self.p['future_tolerance'])) else stamp
 
     def on_ir(self, msg):
         bad = validation.check_ir(msg.proximity)

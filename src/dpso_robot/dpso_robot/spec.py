@@ -51,9 +51,10 @@ SPEC = Spec(
     Param('max_reading_gap', float, 1.0, 'longest gap in the IR readings that is bridged: '
           'the evaluation goes on, the missing readings count as elapsed, unscored; a longer '
           'gap restarts the evaluation (0 = never bridge)', 's', lo=0.0, hi=60.0),
-    Param('future_tolerance', float, 5.0, "how far ahead of this node's clock a stamp may be "
-          '(IR readings, relative positions, particle bests); further ahead it is rejected. '
-          "With sim time, more than the simulator's /clock period", 's', lo=0.0, hi=1e6),
+    Param('future_tolerance', float, 5.0, "how far ahead of this node's clock the stamp of "
+          'an IR reading or a relative-positions measurement may be; further ahead it is '
+          "rejected. With sim time, more than the simulator's /clock period", 's',
+          lo=0.0, hi=1e6),
     Param('relpos_max_age', float, 1.0, 'relative positions older than this at the end of a '
           'segment are stale: the robots they saw are no neighbours (Models A and B)', 's',
           lo=khepera.CONTROL_DT, hi=3600.0),
