@@ -17,6 +17,8 @@ from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
 from dpso_common import seeds
+from dpso_common.khepera import CONTROL_DT
+from dpso_robot import spec as robot_spec
 from dpso_robot.agent import selection_means
 from dpso_robot.signing import provision_run
 from dpso_common.spin import make_executor
@@ -115,7 +117,10 @@ class SwarmRun:
                       final_select_repeats=0 if o.skip_final else o.final_select_repeats,
                       use_sim_time=True, key_dir=self.key_dir,   # nonce: in its keyring
                       # lockstep: wait for what a segment end needs (the engine's numbers)
-                      lockstep_wait=LOCKSTEP_WAIT if o.mode == 'lockstep' else 0.0)
+                      lockstep_wait=LOCKSTEP_WAIT if o.mode == 'lockstep' else 0.0,
+                      # sim time trails the readings by up to a /clock period
+                      future_tolerance=max(robot_spec.SPEC['future_tolerance'].default,
+                                           2 * o.clock_every * CONTROL_DT))
         if o.stagger:   # loosely synchronised robots: robot r starts r x stagger s later
             params['start_time'] = STAGGER_BASE + r * float(o.stagger)
         elif o.sync_spread:     # the engine's rule: U[0, spread) s each (seeds.start_offsets)
