@@ -125,6 +125,10 @@ def test_one_robot_alone_cannot_move_the_swarms_iteration():
     assert p.current() == (5, 12)
     p.hear(0, 99, 1)                       # its own broadcasts do not count
     assert p.current() == (5, 12)
+    p.new_time_base()                      # the clock restarted: no stamp means anything
+    assert p.current() == (5, None)
+    p.hear(2, 5, 3)                        # the same broadcast again, on the new clock
+    assert p.current() == (5, 3)
     two = SwarmProgress(robot_id=1, robots=2)
     two.hear(0, 3, 5)
     assert two.current() == (3, 5)         # a team of two: the other robot is the swarm

@@ -95,6 +95,10 @@ class Agent:
         if iteration <= self.cfg.iterations:
             self.progress.hear(robot_id, iteration, stamp)
 
+    def new_time_base(self):
+        """The readings' clock restarted: the stamps of the bests heard so far mean nothing."""
+        self.progress.new_time_base()
+
     # --- realigning with the swarm -----------------------------------------------
     def realign_due(self):
         """Is the swarm realign_iterations or more iterations ahead of this robot's learning?
@@ -118,7 +122,8 @@ class Agent:
         skipped = list(range(lr.iteration + (lr.phase == 'move'), target))
         info = {'from': lr.iteration, 'to': target, 'skipped': skipped}
         records = lr.skip_to(target)
-        elapsed = min(max((now - stamp) * 1e-9, 0.0), self.cfg.shuffle_seconds)
+        elapsed = 0.0 if stamp is None else \
+            min(max((now - stamp) * 1e-9, 0.0), self.cfg.shuffle_seconds)
         self._ranges_at_end = self.ranges
         seg = self._shuffle(exchange=True)
         seg.duration = self.cfg.shuffle_seconds - elapsed

@@ -14,22 +14,30 @@ class SwarmProgress:
     def __init__(self, robot_id, robots):
         self.robot_id = int(robot_id)
         self.quorum = min(QUORUM, int(robots) - 1)
-        self.latest = {}            # robot id -> (iteration, stamp [ns]) of its latest broadcast
+        self.latest = {}            # robot id -> [iteration, stamp [ns] or None (unknown)]
         self.highest = -1           # the highest iteration heard (an upper bound of current())
 
     def hear(self, robot_id, iteration, stamp):
         """Robot `robot_id` broadcast its bests of `iteration` at `stamp` [ns]."""
-        if int(robot_id) == self.robot_id:
+        r, it, stamp = int(robot_id), int(iteration), int(stamp)
+        if r == self.robot_id:
             return
-        key = (int(iteration), int(stamp))
-        if key > self.latest.get(int(robot_id), (-1, 0)):
-            self.latest[int(robot_id)] = key
-            self.highest = max(self.highest, key[0])
+        old = self.latest.get(r)
+        if old is None or it > old[0] or (it == old[0] and (old[1] is None or stamp > old[1])):
+            self.latest[r] = [it, stamp]
+            self.highest = max(self.highest, it)
+
+    def new_time_base(self):
+        """The clock restarted (the simulator did): the stamps heard so far mean nothing now."""
+        for v in self.latest.values():
+            v[1] = None
 
     def current(self):
-        """(iteration, stamp [ns]): the highest iteration `quorum` other robots have broadcast,
-        with the newest stamp among those that broadcast exactly it; None before a quorum."""
+        """(iteration, stamp [ns] or None): the highest iteration `quorum` other robots have
+        broadcast, with the newest stamp among those that broadcast exactly it (None: none on
+        the present time base); None before a quorum."""
         if self.quorum < 1 or len(self.latest) < self.quorum:
             return None
-        target = sorted(self.latest.values(), reverse=True)[self.quorum - 1][0]
-        return target, max(s for i, s in self.latest.values() if i == target)
+        target = sorted((v[0] for v in self.latest.values()), reverse=True)[self.quorum - 1]
+        stamps = [s for i, s in self.latest.values() if i == target and s is not None]
+        return target, (max(stamps) if stamps else None)

@@ -344,6 +344,8 @@ class RobotNode(Node):
                 'restarted); the evaluation in progress is discarded and restarted')
             self.time_base_resets += 1
             self.stepper.restart_segment(0)
+            if self.learner is not None:
+                self.schedule.new_time_base()
         elif v.restart == 'gap':
             self.gaps_restarted += 1
             self.get_logger().warn(f'sensor data missing for {v.seconds:.2f} s (more than '
