@@ -1,9 +1,10 @@
 """A robot node that falls behind realigns (ROS). The test is robot 0's driver and the two other
 robots of its team: it feeds readings one at a time (each answered before the next), loses five
 of them (a short gap: bridged), sends one stamped far in the future (rejected), then pauses the
-readings while the other two robots go on and broadcast their signed bests of iterations 1 and
-2. When the readings come back the robot is an iteration behind: it joins the swarm's exchange
-window of iteration 2 and starts iteration 3 with the others."""
+readings while the other two robots go on for six iterations and broadcast their signed bests.
+When the readings come back the robot is so far behind that its iteration window rejects the
+swarm's latest bests; they still tell it where the swarm is: it joins the swarm's exchange
+window of iteration 7 and starts iteration 8 with the others."""
 import sys
 import time
 
@@ -12,8 +13,8 @@ import pytest
 
 DT = 0.064
 NS = 10**9
-# 10-reading evaluations, 3-reading shuffles: the swarm broadcasts iteration 1 at reading 36,
-# iteration 2 at reading 62 and moves to iteration 3 at reading 65
+# 10-reading evaluations, 3-reading shuffles: the swarm broadcasts iteration k >= 1 at reading
+# 10 + 26 k (36, 62, ..., 192 for iteration 7) and moves 3 readings later
 EVAL_S, SHUFFLE_S = 0.64, 0.192
 
 
@@ -36,7 +37,7 @@ def test_a_robot_that_fell_behind_realigns_with_the_swarm(processes, ros_env, tm
                for r in (1, 2)}
     robot = processes.start(
         [sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args', '-r', '__ns:=/robot_0',
-         '-p', 'robot_id:=0', '-p', 'robots:=3', '-p', 'particles:=3', '-p', 'iterations:=6',
+         '-p', 'robot_id:=0', '-p', 'robots:=3', '-p', 'particles:=3', '-p', 'iterations:=10',
          '-p', f'eval_seconds:={EVAL_S}', '-p', f'shuffle_seconds:={SHUFFLE_S}',
          '-p', 'shuffle:=none', '-p', 'final_select_repeats:=0', '-p', 'status_every:=1',
          '-p', 'max_reading_gap:=1.0', '-p', 'future_tolerance:=5.0',
@@ -102,11 +103,11 @@ def test_a_robot_that_fell_behind_realigns_with_the_swarm(processes, ros_env, tm
         # the readings stop at 19 (the robot is in iteration 1); the swarm goes on
         swarm_best(1, 0, 10), swarm_best(2, 0, 10)
         swarm_best(1, 1, 36), swarm_best(2, 1, 36)
-        swarm_best(1, 2, 62), swarm_best(2, 2, 62)
+        swarm_best(1, 7, 192), swarm_best(2, 7, 192)       # 6 ahead: out of the window (5)
         spin_until(lambda: False, 2.0)
-        for k in range(62, 90):                             # back at the swarm's reading 62
+        for k in range(192, 220):                           # back at the swarm's reading 192
             reading(k)
-        assert spin_until(lambda: any(e[0] == stamp(75) for e in evals), 10.0)
+        assert spin_until(lambda: any(e[0] == stamp(205) for e in evals), 10.0)
         assert spin_until(lambda: diag.get('realignments') == '1', 10.0), diag
     finally:
         node.destroy_node()
@@ -118,12 +119,14 @@ def test_a_robot_that_fell_behind_realigns_with_the_swarm(processes, ros_env, tm
     assert diag['gaps_bridged'] == '1' and diag['gaps_restarted'] == '1', diag
     # the reading from the future was rejected, and answered by nothing
     assert diag['rejected.ir_future_stamp'] == '1' and len(answers) == 15 + 28, diag
-    # at reading 62 it broadcast its best again, as of iteration 2, in the swarm's window ...
-    assert (stamp(62), 0, 2) in bests, bests
-    assert [s for s in statuses if s[0] == stamp(62)][-1][1:] == \
-        (2, LearningStatus.PHASE_EXCHANGING)
-    # ... moved with the others at reading 65, and evaluated iteration 3 on the swarm's time
-    assert [s for s in statuses if s[0] == stamp(65)][-1][1] == 3
-    assert (stamp(75), 3, EvaluationRecord.KIND_NEW) in evals, evals
-    assert all(e[1] != 2 for e in evals)            # iteration 2: skipped, nothing evaluated
-    assert 'realigned from iteration 1 to the exchange window of iteration 2' in log, log
+    # the swarm's bests of iteration 7 were rejected (not kept), yet counted towards realigning
+    assert diag['rejected.iteration_out_of_window'] == '2', diag
+    # at reading 192 it broadcast its best again, as of iteration 7, in the swarm's window ...
+    assert (stamp(192), 0, 7) in bests, bests
+    assert [s for s in statuses if s[0] == stamp(192)][-1][1:] == \
+        (7, LearningStatus.PHASE_EXCHANGING)
+    # ... moved with the others at reading 195, and evaluated iteration 8 on the swarm's time
+    assert [s for s in statuses if s[0] == stamp(195)][-1][1] == 8
+    assert (stamp(205), 8, EvaluationRecord.KIND_NEW) in evals, evals
+    assert {e[1] for e in evals} == {0, 8}          # iterations 1 (cut short) to 7: skipped
+    assert 'realigned from iteration 1 to the exchange window of iteration 7' in log, log

@@ -298,8 +298,8 @@ class RobotNode(Node):
                 self.learner.iteration < msg.iteration <= int(self.p['iterations']) and \
                 self.verifier.check(msg) is None:
             # too far ahead to enter our swarm's state (the window's check is the last), but
-            # an authentic sign that we fell behind: it counts towards realigning
-            self.verifier.commit(msg)
+            # an authentic sign that we fell behind: it counts towards realigning (a replay of
+            # it says no more than the sender's real progress)
             self.schedule.note_progress(msg.robot_id, msg.iteration, self._trusted(stamp))
         bad = bad or self.verifier.check(msg)
         if bad:
