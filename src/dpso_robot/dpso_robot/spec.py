@@ -55,8 +55,9 @@ SPEC = Spec(
           'an IR reading or a relative-positions measurement may be; further ahead it is '
           "rejected. With sim time, more than the simulator's /clock period", 's',
           lo=0.0, hi=1e6),
-    Param('relpos_max_age', float, 1.0, 'relative positions older than this at the end of a '
-          'segment are stale: the robots they saw are no neighbours (Models A and B)', 's',
+    Param('relpos_max_age', float, 5.0, 'relative positions older than this at the end of a '
+          'segment are stale: the robots they saw are no neighbours (Models A and B); it '
+          'detects a cut link or a dead board, not a slow one', 's',
           lo=khepera.CONTROL_DT, hi=3600.0),
     Param('realign_iterations', int, 1, 'realign with the swarm (skip to its exchange window) '
           'when two other robots (the other one, in a team of two) have broadcast bests this '
