@@ -67,21 +67,25 @@ def run(team, paused=range(0), who=2, steps=400):
     return team
 
 
-def test_a_robot_cut_off_for_two_iterations_realigns_into_the_swarms_window():
+@pytest.mark.parametrize('who, at', [(2, 62), (0, 63)], ids=['hears-first', 'hears-late'])
+def test_a_robot_cut_off_for_two_iterations_realigns_into_the_swarms_window(who, at):
     # cut at step 20 (iteration 1), back at 55: the others broadcast iteration 1 at step 36
-    # and iteration 2 at step 62, while it is still evaluating its iteration 1 again
-    team = run(team_of(), paused=range(20, 55))
-    late = team[2]
+    # and iteration 2 at step 62, while it is still evaluating its iteration 1 again. Robot 2
+    # hears them before its reading 62; robot 0 takes its reading 62 first and realigns at 63,
+    # 64 ms into the swarm's window, which it then shortens by as much
+    team = run(team_of(), paused=range(20, 55), who=who)
+    late, others = team[who], [r for i, r in enumerate(team) if i != who]
     [(k, d)] = late.steps_of('realigned')
     # it was in iteration 1 (never finished) when the swarm broadcast iteration 2
     assert (d['from'], d['to'], d['skipped']) == (1, 2, [1])
+    assert d['elapsed'] == pytest.approx((at - 62) * DT)
     # it broadcast its bests again, as of iteration 2, at once
-    assert k == 62 and [[r.iteration for r in d['records']]
+    assert k == at and [[r.iteration for r in d['records']]
                         for j, d in late.steps_of('broadcast') if j == k] == [[2]]
     # from then on it moves at the same steps as the others, and ends learning with them
-    moves = [[(k, d['iteration']) for k, d in r.steps_of('moved')] for r in team]
-    after = [m for m in moves[2] if m[0] > k]
-    assert after and all(m in moves[0] and m in moves[1] for m in after)
+    moves = [[(k, d['iteration']) for k, d in r.steps_of('moved')] for r in [late] + others]
+    after = [m for m in moves[0] if m[0] > k]
+    assert after[0] == (65, 3) and all(m in moves[1] and m in moves[2] for m in after)
     assert [r.agent.learner.iteration for r in team] == [6, 6, 6]
     assert [r.agent.stage for r in team] == ['done'] * 3
 
