@@ -76,12 +76,14 @@ class Phase:
         m, o = self.m, self.o
         if self.phase != 'learn':
             return m.count(self.phase) >= self.total
-        if m.done_robots() < o['robots'] or m.count('learn') < self.total:
+        if m.done_robots() < o['robots']:
             return False
-        # the last iteration's bests may still be on their way: wait for them (a few s)
+        # the last records and bests may still be on their way: wait for them (a few s; a
+        # robot that realigned with the swarm skipped some evaluations for good)
         if self.finished is None:
             self.finished = time.monotonic()
-        complete = len(m.bests.get(o['iterations'], {})) >= o['particles']
+        complete = len(m.bests.get(o['iterations'], {})) >= o['particles'] and \
+            m.count('learn') >= self.total
         return complete or time.monotonic() - self.finished > LAST_BESTS_GRACE
 
     def progress(self):

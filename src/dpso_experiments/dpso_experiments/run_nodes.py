@@ -9,6 +9,8 @@ run's signing keys), logs/ (scripts/run: one log per process), bag/ (--record)."
 import os
 
 from dpso_common import seeds
+from dpso_common.khepera import CONTROL_DT
+from dpso_robot import spec as robot_spec
 
 PHASES = ('learn', 'alone', 'team')     # learning, then the end protocol's two tests
 STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
@@ -106,7 +108,10 @@ def robot_params(o, out, r, phase, keys, weights=None):
              seed=o['seed'], final_select_repeats=final_select(o), use_sim_time=True,
              key_dir=keys,
              # lockstep: wait for what a segment end needs (the engine's numbers)
-             lockstep_wait=LOCKSTEP_WAIT if o['mode'] == 'lockstep' else 0.0)
+             lockstep_wait=LOCKSTEP_WAIT if o['mode'] == 'lockstep' else 0.0,
+             # sim time trails the readings by up to a /clock period
+             future_tolerance=max(robot_spec.SPEC['future_tolerance'].default,
+                                  2 * o['clock_every'] * CONTROL_DT))
     offsets = start_offsets(o, robots)
     if offsets is not None:
         p['start_time'] = offsets[r]
