@@ -90,7 +90,8 @@ def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood):
                  '-p', f'iterations:={iters}', '-p', 'eval_seconds:=2.0',
                  '-p', 'shuffle_seconds:=1.0', '-p', f'neighborhood:={neighborhood}',
                  '-p', 'radius:=1.2', '-p', 'final_select_repeats:=0', '-p', f'seed:={SEED}',
-                 '-p', 'lockstep_wait:=5.0', '-p', f'state_dir:={tmp_path}',
+                 # a loaded machine: wait as long as it takes (a give-up changes the numbers)
+                 '-p', 'lockstep_wait:=30.0', '-p', f'state_dir:={tmp_path}',
                  '-p', f'key_dir:={keys}',
                  '-r', f'__ns:=/robot_{r}']
         processes.start(robot, log_path=str(tmp_path / f'robot_{r}.log'))
