@@ -111,6 +111,8 @@ def test_a_short_gap_is_bridged_and_keeps_the_robot_on_the_swarms_time():
     restarted = run(team_of(max_gap=0.0), paused=range(3, 8))
     end = [r.steps_of('evaluated')[0][0] for r in bridged]
     assert end == [10, 10, 10] and bridged[2].steps_of('evaluated')[0][1]['particle_id'] == 2
+    # what each evaluation scored (EvaluationRecord.steps): all 10 readings, or the 5 received
+    assert [r.steps_of('evaluated')[0][1]['steps'] for r in bridged] == [10, 10, 5]
     # not bridged, it starts again at the reading after the gap and ends 7 readings later
     assert [r.steps_of('evaluated')[0][0] for r in restarted] == [10, 10, 17]
     # a gap over an evaluation's end ends it at the next reading

@@ -418,7 +418,7 @@ class RobotNode(Node):
             m = EvaluationRecord(robot_id=self.rid, iteration=int(d['iteration']),
                                  kind=KIND_CODE[d['kind']], performance=float(d['score']),
                                  duration=float(self.cfg.eval_seconds),
-                                 steps=int(self.stepper.length[0]),
+                                 steps=int(d['steps']),
                                  weights=[float(w) for w in d['weights']])
             m.particle_id = NO_PARTICLE if d['particle_id'] < 0 else int(d['particle_id'])
             m.header.stamp = stamp

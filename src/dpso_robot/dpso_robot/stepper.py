@@ -104,6 +104,9 @@ class SwarmStepper:
                 seg = self.segments[i]
                 score = float(perf[i]) if seg.kind == 'evaluate' else None
                 nxt, ev = self.schedules[i].finish(score)
+                for e in ev:
+                    if e.kind == 'evaluated':       # readings scored (a bridged gap: fewer)
+                        e.data['steps'] = int(self.acc.steps[i])
                 events += [(int(i), e) for e in ev]
                 self._begin(i, nxt)
                 if nxt.kind == 'shuffle' and nxt.reposition:
