@@ -120,7 +120,10 @@ def analyse_swarm_size(runs, out):
             'size (the selected controller on ten robots), so the bars compare what was '
             'learned. Every iteration takes the same simulated time at every size (all robots '
             'evaluate at once), so a larger swarm gathers proportionally more robot-time of '
-            'experience per iteration; the curves show whether that buys faster learning.', '',
+            'experience per iteration; the curves show whether that buys faster learning. '
+            'The curves are the swarm\'s own scores in its own arena, so a more crowded arena '
+            'lowers them: compare their shapes (how fast each rises) across sizes, and what '
+            'was learned by the bars.', '',
             '![swarm size](fig_swarm_size.png)', '',
             '![learning curves](fig_swarm_size_curves.png)', '',
             'Final best performance (ten-robot test, mean ± standard error across runs) and, in '
