@@ -48,7 +48,7 @@ import time
 
 import numpy as np
 import rclpy
-from dpso_common import diagnostics, seeds
+from dpso_common import diagnostics, qos, seeds
 from dpso_common.background import BackgroundWriter
 from dpso_common.diff_drive import twist_to_wheels, wheel_to_joint_velocity
 from dpso_common.params import declare
@@ -80,8 +80,6 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # true poses: a deep history, so that an emulator that falls behind the lockstep for a moment
 # loses no step (a lost step is a lost relative-positioning round)
 POSES_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
-                     durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 WHEEL_JOINTS = ['left_wheel_joint', 'right_wheel_joint']
 REPUBLISH_PERIOD = 0.5      # wall s between re-publications while paused
 STARTUP_REPUBLISH = 0.1     # wall s between re-publications of step 0 (a robot that has just
@@ -181,7 +179,8 @@ class ArenaSim(Node):
         self.create_service(RandomizePose, '/arena_sim/randomize_pose', self.on_randomize)
         self.create_service(SetActive, '/arena_sim/set_active', self.on_set_active)
         self.create_service(SetObstacles, '/arena_sim/set_obstacles', self.on_set_obstacles)
-        self.obstacles_pub = self.create_publisher(Obstacles, '/arena_sim/obstacles', LATCHED)
+        self.obstacles_pub = self.create_publisher(Obstacles, '/arena_sim/obstacles',
+                                                   qos.OBSTACLES)
 
         # Preallocated messages (fields are overwritten each step).
         self.ir_msgs = [IrProximity() for _ in range(n)]

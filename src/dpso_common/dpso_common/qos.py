@@ -21,3 +21,7 @@ EVALUATIONS_SUB = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIAB
 STATUS_SUB = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
 SENSOR_SUB = QoSProfile(depth=20, reliability=QoSReliabilityPolicy.BEST_EFFORT,
                         durability=QoSDurabilityPolicy.VOLATILE)
+# The arena's obstacles in force (arena_sim publishes, scripts/run --continuous listens): the
+# last layout, kept for late joiners.
+OBSTACLES = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
+                       durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)

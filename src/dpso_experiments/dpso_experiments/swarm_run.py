@@ -12,12 +12,12 @@ import time
 import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
 from dpso_robot.signing import provision_run
+from dpso_common import qos
 from dpso_common.khepera import CONTROL_DT
 from dpso_common.spin import make_executor
 from dpso_interfaces.msg import Obstacles
@@ -48,8 +48,6 @@ def ros_args(params):
 
 RECORD_SETTLE = 0.5  # [s] of wall time a phase's last messages get to reach the recorder
 DT_NS = round(CONTROL_DT * 1e9)
-LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
-                     durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class ChildFailed(Exception):
@@ -195,7 +193,7 @@ class SwarmRun:
             self.obstacle_client = self.monitor.create_client(SetObstacles,
                                                               '/arena_sim/set_obstacles')
             self.monitor.create_subscription(Obstacles, '/arena_sim/obstacles',
-                                             self.on_obstacles, LATCHED)
+                                             self.on_obstacles, qos.OBSTACLES)
         self.executor = make_executor()     # the EventsExecutor: poses arrive every step
         self.executor.add_node(self.monitor)
         self.results.monitor = self.monitor
