@@ -121,31 +121,49 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
         final = s['rejected'][n]
         assert all(final.get(k, 0) >= v for k, v in expected[n].items()), (n, final)
 
-    # learned performance: that of a clean run of the same seed and size, within noise
-    clean = tmp_path / 'clean'
-    p = subprocess.run(run_cmd(clean), env=ros_env, capture_output=True, text=True,
-                       timeout=240, start_new_session=True)
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    c = read_json(clean / 'summary.json')
-    assert c['iterations_completed'] == ITERATIONS
-    random_ctrl = c['history'][0]['mean']          # iteration 0: random controllers
-    fault_best, clean_best = s['best_performance'], c['best_performance']
-    fault_mean = np.mean([h['mean'] for h in s['history'][-3:]])
-    clean_mean = np.mean([h['mean'] for h in c['history'][-3:]])
+    # learned performance: among that of clean runs of the same size. A faulty run is not
+    # lockstep, so its evaluations differ from any one clean run's; its reference is the spread
+    # of clean runs over seeds (the engine's, which test_parity_ros_engine shows are the
+    # lockstep ROS runs'; seed 11 alone sits near the top of that spread).
+    clean = _clean_runs(CLEAN_SEEDS)
+    fault_best3 = np.mean([h['best'] for h in s['history'][-3:]])
+    fault_mean3 = np.mean([h['mean'] for h in s['history'][-3:]])
+    floor_best3 = float(np.percentile(clean['best3'], 0.5))
+    floor_mean3 = float(np.percentile(clean['mean3'], 0.5))
+    random_ctrl = s['history'][0]['mean']          # iteration 0: random controllers
     report = dict(kills=[n for n, _ in killed], restarts=s['restarts'],
                   injected_published=injected['sent'], injected_received=total_expected,
-                  rejected=s['rejected'], fault_best=fault_best, clean_best=clean_best,
-                  fault_mean_last3=fault_mean, clean_mean_last3=clean_mean,
+                  rejected=s['rejected'], fault_best=s['best_performance'],
+                  fault_best_last3=fault_best3, fault_mean_last3=fault_mean3,
+                  clean_best_last3_floor=floor_best3, clean_mean_last3_floor=floor_mean3,
+                  clean_mean_last3_median=float(np.median(clean['mean3'])),
                   random_controller_mean=random_ctrl)
     print('FAULT REPORT', json.dumps(report))
     with open(os.environ.get('DPSO_FAULT_REPORT', os.devnull), 'w') as f:
         json.dump(report, f, indent=1)
-    # Tolerance: both runs' bests are averages of a few 3 s evaluations, whose spread between
-    # repeats of one controller is about 0.1 here; 0.2 is two of those. And the faulty swarm
-    # must have learned: clearly above the random controllers it started from.
-    assert abs(fault_best - clean_best) <= 0.2, report
-    assert abs(fault_mean - clean_mean) <= 0.2, report
-    assert fault_mean > random_ctrl + 0.1, report
+    # Nothing learned is lost: the swarm's best controller (an average of its evaluations) is
+    # as good as in 199 of 200 clean runs. The swarm's mean over its 4 particles is a far
+    # noisier figure (clean runs range from 0.5 to 0.99): no lower than 199 of 200 clean runs
+    # less 0.1, the spread between repeats of one controller's 3 s evaluations. And the
+    # faulty swarm learned: clearly above the random controllers it started from.
+    assert fault_best3 >= floor_best3, report
+    assert fault_mean3 >= floor_mean3 - 0.1, report
+    assert fault_mean3 > random_ctrl + 0.1, report
+
+
+CLEAN_SEEDS = 200       # 10 s on one core
+
+
+def _clean_runs(n):
+    """The last-3-iteration mean of the swarm's best and of its mean, for n clean runs of the
+    faulty run's size (seeds 0..n-1) on the headless engine."""
+    from dpso_experiments.engine import RunConfig, run_batch
+    cfgs = [RunConfig(robots=ROBOTS, particles=ROBOTS, neighborhood='model_b',
+                      iterations=ITERATIONS, eval_seconds=EVAL_S, final=False, seed=seed)
+            for seed in range(n)]
+    hist = [r['history'][-3:] for r in run_batch(cfgs)]
+    return {'best3': [np.mean([h['best'] for h in x]) for x in hist],
+            'mean3': [np.mean([h['mean'] for h in x]) for x in hist]}
 
 
 def _agent(rid=0, robots=2):
