@@ -11,8 +11,8 @@ from dpso_robot.stepper import SwarmStepper
 DT = 0.064
 
 
-def make_agents(team, cfg, seed=0, neighbourhood='lbest'):
-    return [Agent(RobotLearner(r, pids, PsoParams(), neighbourhood, 1.2,
+def make_agents(team, cfg, seed=0, neighborhood='lbest'):
+    return [Agent(RobotLearner(r, pids, PsoParams(), neighborhood, 1.2,
                                seeds.learner_rng(seed, r)), cfg, seeds.shuffle_rng(seed, r))
             for r, pids in enumerate(assign_particles(team))]
 
@@ -42,7 +42,7 @@ def test_segment_steps_counts_30_s_at_64_ms():
 
 @pytest.mark.parametrize('team', [1, 2, 5, 10])
 def test_every_robot_runs_the_papers_evaluation_count(team):
-    cfg = AgentConfig(iterations=3, eval_seconds=0.64, shuffle_seconds=0.128, final_repeats=2)
+    cfg = AgentConfig(iterations=3, eval_seconds=0.64, shuffle_seconds=0.128, final_select_repeats=2)
     agents = make_agents(team, cfg)
     st = SwarmStepper(agents, DT, 0.25)
     zero = np.zeros((team, 9))
@@ -106,7 +106,7 @@ def test_batched_and_single_stepper_give_identical_commands_and_scores():
     """The headless runner steps n robots at once, the robot node steps one: same numbers."""
     rng = np.random.default_rng(3)
     cfg = AgentConfig(iterations=1, eval_seconds=0.64, shuffle_seconds=0.128,
-                      shuffle='random_walk', final_repeats=0)
+                      shuffle='random_walk', final_select_repeats=0)
     team = 5
     together = SwarmStepper(make_agents(team, cfg, seed=4), DT, 0.25)
     alone_agents = make_agents(team, cfg, seed=4)
@@ -124,7 +124,7 @@ def test_batched_and_single_stepper_give_identical_commands_and_scores():
 
 def test_resume_from_checkpoint_continues_identically():
     """A robot restarted from its saved state makes the same moves as one that never stopped."""
-    cfg = AgentConfig(iterations=2, eval_seconds=0.32, shuffle_seconds=0.064, final_repeats=0)
+    cfg = AgentConfig(iterations=2, eval_seconds=0.32, shuffle_seconds=0.064, final_select_repeats=0)
     a = make_agents(1, cfg, seed=7)[0]
     st = SwarmStepper([a], DT, 0.25)
     rng = np.random.default_rng(1)

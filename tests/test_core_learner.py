@@ -5,7 +5,7 @@ import pytest
 
 from dpso_robot.learner import BestRecord, RobotLearner, assign_particles
 from dpso_robot.pso import PsoParams, consider_new, init_particle, move
-from dpso_robot.neighbourhood import best_of, lbest
+from dpso_robot.neighborhood import best_of, lbest
 from dpso_experiments.protocol import selected
 from dpso_robot.agent import selection_means
 
@@ -110,7 +110,7 @@ def test_receive_ignores_older_and_own():
     assert not L.receive(BestRecord(0, 0, 9, np.zeros(24), 1.0, 1))
 
 
-def test_model_b_neighbourhood_uses_ranges_and_known_only():
+def test_model_b_neighborhood_uses_ranges_and_known_only():
     L = RobotLearner(0, [0], P, 'model_b', 1.0, np.random.default_rng(4))
     e, = L.plan()
     L.record(e, 0.5)

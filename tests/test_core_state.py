@@ -68,3 +68,14 @@ def test_nothing_good(tmp_path):
     (tmp_path / 'x.json').write_text('{"format": "other"}')
     with pytest.raises(CorruptStateError):
         load_state(tmp_path / 'x.json')
+
+
+def test_a_checkpoint_with_the_old_names_resumes_the_same_learner():
+    """Checkpoints written before the names followed the paper (params 'swarm_size', the
+    learner's 'neighbourhood') still resume: to the same learner, saved under the new names."""
+    d = learner_dict(3)
+    old = json.loads(json.dumps(d))
+    old['params']['swarm_size'] = old['params'].pop('particles')
+    old['neighbourhood'] = old.pop('neighborhood')
+    L = RobotLearner.from_dict(old, np.random.default_rng(0))
+    assert L.to_dict() == d and L.params.particles == 10 and L.neighborhood == 'lbest'

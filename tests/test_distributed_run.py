@@ -61,16 +61,16 @@ def test_every_robot_received_the_others_bests_over_dds(lbest_run):
             assert b['iteration'] >= 2             # heard during the last iterations
 
 
-def test_lbest_and_small_radius_model_b_form_different_neighbourhoods(lbest_run, tmp_path):
+def test_lbest_and_small_radius_model_b_form_different_neighborhoods(lbest_run, tmp_path):
     out, _, env = lbest_run
     for r in range(ROBOTS):
-        used = checkpoint(out, r)['neighbourhoods'][str(r)]
+        used = checkpoint(out, r)['neighborhoods'][str(r)]
         assert used == sorted({(r - 1) % ROBOTS, r, (r + 1) % ROBOTS})
     out_b = tmp_path / 'model_b'
     run_swarm(env, out_b, '--neighborhood', 'model_b', '--radius', '0.01')
     for r in range(ROBOTS):
         # nobody within 1 cm (bodies are 12 cm wide): the particle is its own neighbourhood
-        assert checkpoint(out_b, r)['neighbourhoods'][str(r)] == [r]
+        assert checkpoint(out_b, r)['neighborhoods'][str(r)] == [r]
 
 
 def test_a_restarted_robot_resumes_from_its_own_checkpoint(lbest_run, processes):

@@ -177,7 +177,7 @@ def _native(readings, weights):
     from dpso_robot.agent import AgentConfig, FixedSchedule
     from dpso_robot.stepper import SwarmStepper
     cfg = AgentConfig(iterations=0, eval_seconds=EVAL_S, shuffle_seconds=SHUFFLE_S,
-                      shuffle='random_walk', final_repeats=0, max_speed=khepera.MAX_WHEEL_SPEED)
+                      shuffle='random_walk', final_select_repeats=0, max_speed=khepera.MAX_WHEEL_SPEED)
     sched = FixedSchedule(weights, 3, cfg, seeds.shuffle_rng(seeds.final_test_seed(SEED, ''), 0))
     st = SwarmStepper([sched], DT, cfg.max_speed)
     twists, scores = [], []

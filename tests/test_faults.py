@@ -168,7 +168,7 @@ def _clean_runs(n):
 
 def _agent(rid=0, robots=2):
     cfg = AgentConfig(iterations=3, eval_seconds=1.0, shuffle_seconds=0.5)
-    learner = RobotLearner(rid, [rid], PsoParams(swarm_size=robots), 'lbest', 1.2,
+    learner = RobotLearner(rid, [rid], PsoParams(particles=robots), 'lbest', 1.2,
                            seeds.learner_rng(0, rid))
     return Agent(learner, cfg, seeds.shuffle_rng(0, rid))
 

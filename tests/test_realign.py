@@ -16,7 +16,7 @@ DT = 0.064
 DT_NS = 64_000_000
 # 10-step evaluations, 3-step shuffles: iteration 0 lasts 13 steps, every later one 26
 CFG = dict(iterations=6, eval_seconds=0.64, shuffle_seconds=0.192, shuffle='none',
-           final_repeats=0)
+           final_select_repeats=0)
 
 
 class Robot:
@@ -53,7 +53,7 @@ class Robot:
 
 def team_of(n=3, realign_iterations=1, seed=0, **kw):
     cfg = AgentConfig(realign_iterations=realign_iterations, **CFG)
-    return [Robot(Agent(RobotLearner(r, pids, PsoParams(swarm_size=n), 'lbest', 1.2,
+    return [Robot(Agent(RobotLearner(r, pids, PsoParams(particles=n), 'lbest', 1.2,
                                      seeds.learner_rng(seed, r)), cfg,
                         seeds.shuffle_rng(seed, r)), **kw)
             for r, pids in enumerate(assign_particles(n, n))]
@@ -142,7 +142,7 @@ def test_one_robot_alone_cannot_move_the_swarms_iteration():
 
 
 def learner(iteration_done=True):
-    lr = RobotLearner(0, [0, 1], PsoParams(swarm_size=4), 'lbest', 1.2, np.random.default_rng(1))
+    lr = RobotLearner(0, [0, 1], PsoParams(particles=4), 'lbest', 1.2, np.random.default_rng(1))
     if iteration_done:
         for ev in lr.plan():
             lr.record(ev, 0.5)
@@ -194,7 +194,7 @@ def test_the_orchestrators_history_keeps_a_skipped_iterations_best():
     broadcast the iterations it skipped: its particle's best through them is the one it kept."""
     from dpso_experiments.monitor import SwarmMonitor
     m = SwarmMonitor.__new__(SwarmMonitor)      # its bookkeeping only, no ROS
-    m.swarm_size, m.positions = 2, {}
+    m.particles, m.positions = 2, {}
     m.bests = {0: {0: (0.2, 1, None), 1: (0.3, 1, None)}, 1: {0: (0.4, 2, None)},
                2: {0: (0.5, 3, None)}, 3: {0: (0.5, 4, None), 1: (0.3, 1, None)},
                4: {0: (0.6, 5, None)}}

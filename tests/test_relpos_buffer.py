@@ -20,9 +20,9 @@ def test_a_measurement_older_than_max_age_is_stale_and_its_robots_no_neighbours(
     b.add(1 * S, {1: 0.5, 2: 0.9})
     ranges, age = b.in_force(int(2.5 * S))
     assert ranges is None and abs(age - 1.5) < 1e-9
-    lr = RobotLearner(0, [0], PsoParams(swarm_size=3), 'model_b', 1.2, None, _init=False)
-    assert lr.neighbourhood_of(0, b.in_force(2 * S)[0]) == [1, 2]     # 1 s old: in force
-    assert lr.neighbourhood_of(0, b.in_force(int(2.5 * S))[0] or {}) == []
+    lr = RobotLearner(0, [0], PsoParams(particles=3), 'model_b', 1.2, None, _init=False)
+    assert lr.neighborhood_of(0, b.in_force(2 * S)[0]) == [1, 2]     # 1 s old: in force
+    assert lr.neighborhood_of(0, b.in_force(int(2.5 * S))[0] or {}) == []
 
 
 def test_only_the_latest_are_kept_and_a_step_back_is_a_new_time_base():

@@ -227,9 +227,9 @@ def make_agents(cfg):
     """The team's agents, seeded as seeds.py says."""
     acfg = AgentConfig(iterations=cfg.iterations, eval_seconds=cfg.eval_seconds,
                        shuffle_seconds=cfg.shuffle_seconds, shuffle=cfg.shuffle,
-                       final_repeats=cfg.final_select_repeats if cfg.final else 0,
+                       final_select_repeats=cfg.final_select_repeats if cfg.final else 0,
                        max_speed=MAX_WHEEL_SPEED)
-    params = PsoParams(swarm_size=cfg.particles)
+    params = PsoParams(particles=cfg.particles)
     agents = []
     for r, pids in enumerate(assign_particles(cfg.robots, cfg.particles)):
         learner = RobotLearner(r, pids, params, cfg.neighborhood, cfg.radius,
@@ -510,7 +510,7 @@ def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
     evaluate_fixed gives alone. arena_hook(world), if given, is called with the world before
     the first step and returns a callable(world) called at every step (or None)."""
     acfg = AgentConfig(iterations=0, eval_seconds=eval_seconds, shuffle_seconds=shuffle_seconds,
-                       shuffle=shuffle, final_repeats=0, max_speed=MAX_WHEEL_SPEED)
+                       shuffle=shuffle, final_select_repeats=0, max_speed=MAX_WHEEL_SPEED)
     wcfg = world_config or WorldConfig(n_robots=n_robots)
     if wcfg.n_robots != n_robots:
         raise ValueError('world_config.n_robots must be n_robots')

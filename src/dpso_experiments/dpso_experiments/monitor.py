@@ -21,16 +21,16 @@ KIND_NAME = {EvaluationRecord.KIND_NEW: 'new', EvaluationRecord.KIND_BEST: 'best
 
 
 class SwarmMonitor(Node):
-    def __init__(self, robots, swarm_size, phase='learn', iterations=None, key_dir='',
+    def __init__(self, robots, particles, phase='learn', iterations=None, key_dir='',
                  run_nonce='', max_records=None):
         super().__init__('dpso_monitor')
         _, self.verifier = signing.load_team(key_dir, run_nonce)
         self.max_records = max_records    # per robot and phase (None: no limit)
         self.records_of = {}              # (phase, robot) -> records kept
         self.robots = robots
-        self.swarm_size = swarm_size
+        self.particles = particles
         self.iterations = iterations   # bests claiming a later iteration are rejected
-        self.owner_of = {p: r for r, ps in enumerate(assign_particles(robots, swarm_size))
+        self.owner_of = {p: r for r, ps in enumerate(assign_particles(robots, particles))
                          for p in ps}
         self.rejected = {}             # reason -> count of particle bests not recorded
         self.phase = phase
@@ -100,7 +100,7 @@ class SwarmMonitor(Node):
         # the robots' own rule (validation.py), the iteration window being the planned run
         bad = validation.check_particle_best(
             m.robot_id, m.particle_id, m.iteration, m.position, m.performance, m.evaluations,
-            self.owner_of, m.iteration, self.swarm_size, self.robots)
+            self.owner_of, m.iteration, self.particles, self.robots)
         if bad is None and self.iterations is not None and m.iteration > self.iterations:
             bad = 'iteration_out_of_window'
         bad = bad or self.verifier.check(m)
@@ -115,7 +115,7 @@ class SwarmMonitor(Node):
         bad = validation.check_status(
             m.robot_id, m.phase, m.neighbours, (m.elapsed, m.current_performance,
                                                 m.best_performance), self.robots,
-            self.swarm_size) or self.verifier.check(m)
+            self.particles) or self.verifier.check(m)
         if bad:
             return self._reject(bad, 'learning status')
         self.verifier.commit(m)
@@ -137,16 +137,16 @@ class SwarmMonitor(Node):
         out = []
         for it in sorted(self.bests):
             b = dict(self.bests[it])
-            for p in set(range(self.swarm_size)) - set(b):
+            for p in set(range(self.particles)) - set(b):
                 kept = self._kept_through(p, it)
                 if kept is not None:
                     b[p] = kept
-            if len(b) < self.swarm_size:
+            if len(b) < self.particles:
                 continue
             pos = self.positions.get(it, {})
             out.append(protocol.history_row(
                 it, [b[p][0] for p in sorted(b)],
-                [pos[p] for p in sorted(pos)] if len(pos) == self.swarm_size else None))
+                [pos[p] for p in sorted(pos)] if len(pos) == self.particles else None))
         return out
 
     def _kept_through(self, p, it):
@@ -159,7 +159,7 @@ class SwarmMonitor(Node):
 
     def final_best(self):
         """(performance, particle, position) of the best personal best of the last iteration."""
-        hist = [it for it in sorted(self.bests) if len(self.bests[it]) >= self.swarm_size]
+        hist = [it for it in sorted(self.bests) if len(self.bests[it]) >= self.particles]
         if not hist:
             return None
         b = self.bests[hist[-1]]

@@ -31,10 +31,10 @@ def evaluations_per_particle(iterations, final_select_repeats=0):
     return 1 + 2 * int(iterations) + int(final_select_repeats)
 
 
-def evaluation_plan(robots, swarm_size, iterations, final_select_repeats=0):
+def evaluation_plan(robots, particles, iterations, final_select_repeats=0):
     """Evaluations each robot makes while learning (final selection included), robot order."""
     per = evaluations_per_particle(iterations, final_select_repeats)
-    return [len(pids) * per for pids in assign_particles(robots, swarm_size)]
+    return [len(pids) * per for pids in assign_particles(robots, particles)]
 
 
 def standard_error(x, axis=None):

@@ -29,7 +29,7 @@ class AgentConfig:
     shuffle_seconds: float = 3.0  # [s]
     shuffle: str = 'reposition'   # 'random_walk' (real robots), 'reposition' (simulation) or
                                   # 'none' (stand still: the next evaluation starts where this ended)
-    final_repeats: int = 5        # final selection: evaluations of each candidate (0 = skip)
+    final_select_repeats: int = 5        # final selection: evaluations of each candidate (0 = skip)
     max_speed: float = MAX_WHEEL_SPEED   # [m/s]
     realign_iterations: int = 1   # realign when the swarm is this many iterations ahead (0: never)
 
@@ -71,12 +71,12 @@ class Agent:
         self.stage = 'learning'           # 'learning' -> 'selecting' -> 'done'
         self.selection = {}               # particle id -> list of scores
         self.ranges = None                # latest measured {robot id: range [m]}
-        self.neighbourhoods = {}          # particle id -> particles used at the last move
+        self.neighborhoods = {}          # particle id -> particles used at the last move
         self._ranges_at_end = None
         self._current = None
         # the team size: every robot manages as many particles (learner.assign_particles)
         self.progress = SwarmProgress(learner.robot_id,
-                                      learner.params.swarm_size // len(learner.particles))
+                                      learner.params.particles // len(learner.particles))
 
     # --- inputs from the caller ---------------------------------------------
     def set_ranges(self, ranges):
@@ -168,11 +168,11 @@ class Agent:
         # a shuffle ended
         if seg.exchange:
             if self.learner.iteration >= self.cfg.iterations:
-                self.stage = 'selecting' if self.cfg.final_repeats > 0 else 'done'
+                self.stage = 'selecting' if self.cfg.final_select_repeats > 0 else 'done'
             else:
                 used = self.learner.move(self._ranges_at_end)
-                self.neighbourhoods = used
-                events.append(Event('moved', {'neighbourhoods': used,
+                self.neighborhoods = used
+                events.append(Event('moved', {'neighborhoods': used,
                                               'iteration': self.learner.iteration}))
             events.append(Event('checkpoint'))
         nxt = self._next_evaluation()
@@ -205,7 +205,7 @@ class Agent:
             raise RuntimeError('learning stage with nothing left to evaluate')
         if self.stage == 'selecting':
             for pid in sorted(self.learner.particles):
-                if len(self.selection.get(pid, [])) < self.cfg.final_repeats:
+                if len(self.selection.get(pid, [])) < self.cfg.final_select_repeats:
                     p = self.learner.particles[pid]
                     return self._set(Segment('evaluate', self.cfg.eval_seconds,
                                              p.best_position.copy(), pid, 'select',
@@ -219,8 +219,8 @@ class Agent:
     def to_dict(self):
         return {'learner': self.learner.to_dict(), 'stage': self.stage,
                 'selection': {str(k): v for k, v in self.selection.items()},
-                'neighbourhoods': {str(k): [int(x) for x in v]
-                                   for k, v in self.neighbourhoods.items()},
+                'neighborhoods': {str(k): [int(x) for x in v]
+                                   for k, v in self.neighborhoods.items()},
                 'shuffle_rng': self.rng.bit_generator.state}
 
     def restore(self, d):
@@ -228,7 +228,8 @@ class Agent:
         self.stage = d['stage']
         self.selection = {int(k): [float(x) for x in v] for k, v in d['selection'].items()}
         self.rng.bit_generator.state = d['shuffle_rng']
-        self.neighbourhoods = {int(k): v for k, v in d.get('neighbourhoods', {}).items()}
+        used = d.get('neighborhoods', d.get('neighbourhoods', {}))    # (the old spelling)
+        self.neighborhoods = {int(k): v for k, v in used.items()}
 
 
 def selection_means(scores):

@@ -11,10 +11,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from . import neighbourhood as nb
+from . import neighborhood as nb
 from . import pso
 
-NEIGHBOURHOODS = ('lbest', 'model_a', 'model_b')
+NEIGHBORHOODS = ('lbest', 'model_a', 'model_b')
+_RENAMED = {'swarm_size': 'particles'}    # checkpoints written before the rename
 MODEL_A_K = 2  # paper: the two closest robots
 
 
@@ -47,29 +48,29 @@ class Evaluation:
     weights: np.ndarray
 
 
-def assign_particles(team_size, swarm_size=10):
-    """Contiguous blocks: robot r manages particles [r k, (r+1) k), k = swarm/team."""
-    if team_size < 1 or swarm_size % team_size != 0:
-        raise ValueError(f'swarm size {swarm_size} not divisible by team size {team_size}')
-    k = swarm_size // team_size
-    return [list(range(r * k, (r + 1) * k)) for r in range(team_size)]
+def assign_particles(robots, particles=10):
+    """Contiguous blocks: robot r manages particles [r k, (r+1) k), k = particles / robots."""
+    if robots < 1 or particles % robots != 0:
+        raise ValueError(f'{particles} particles not divisible by {robots} robots')
+    k = particles // robots
+    return [list(range(r * k, (r + 1) * k)) for r in range(robots)]
 
 
 class RobotLearner:
-    def __init__(self, robot_id, particle_ids, params, neighbourhood, radius, rng, _init=True):
-        if neighbourhood not in NEIGHBOURHOODS:
-            raise ValueError(f'unknown neighbourhood {neighbourhood!r}')
+    def __init__(self, robot_id, particle_ids, params, neighborhood, radius, rng, _init=True):
+        if neighborhood not in NEIGHBORHOODS:
+            raise ValueError(f'unknown neighborhood {neighborhood!r}')
         ids = sorted(int(p) for p in particle_ids)
         if not ids or len(set(ids)) != len(ids):
             raise ValueError('particle_ids must be non-empty and unique')
-        if any(p < 0 or p >= params.swarm_size for p in ids):
-            raise ValueError('particle ids must lie in [0, swarm_size)')
-        if neighbourhood != 'lbest' and ids != [int(robot_id)]:
-            raise ValueError(f'{neighbourhood} needs exactly one particle per robot, '
+        if any(p < 0 or p >= params.particles for p in ids):
+            raise ValueError('particle ids must lie in [0, particles)')
+        if neighborhood != 'lbest' and ids != [int(robot_id)]:
+            raise ValueError(f'{neighborhood} needs exactly one particle per robot, '
                              'with particle id == robot id')
         self.robot_id = int(robot_id)
         self.params = params
-        self.neighbourhood = neighbourhood
+        self.neighborhood = neighborhood
         self.radius = float(radius)
         self.rng = rng
         self.iteration = 0
@@ -170,14 +171,14 @@ class RobotLearner:
                                            float(record.performance), int(record.count))
         return True
 
-    def neighbourhood_of(self, particle_id, ranges=None):
+    def neighborhood_of(self, particle_id, ranges=None):
         """Neighbour particle ids (the particle itself excluded).
 
         ranges: {robot id: measured range [m]}; for Model A/B robot id == particle id."""
-        if self.neighbourhood == 'lbest':
-            return nb.lbest(particle_id, self.params.swarm_size)
+        if self.neighborhood == 'lbest':
+            return nb.lbest(particle_id, self.params.particles)
         r = {k: v for k, v in (ranges or {}).items() if k != self.robot_id}
-        if self.neighbourhood == 'model_a':
+        if self.neighborhood == 'model_a':
             return nb.model_a(r, MODEL_A_K)
         return nb.model_b(r, self.radius)
 
@@ -192,7 +193,7 @@ class RobotLearner:
         for pid in sorted(self.particles):
             p = self.particles[pid]
             cand = {pid: (p.best_position, p.best_performance)}
-            for n in self.neighbourhood_of(pid, ranges):
+            for n in self.neighborhood_of(pid, ranges):
                 if n in self.particles:
                     q = self.particles[n]
                     cand[n] = (q.best_position, q.best_performance)
@@ -222,7 +223,7 @@ class RobotLearner:
         return {
             'robot_id': self.robot_id,
             'params': asdict(self.params),
-            'neighbourhood': self.neighbourhood,
+            'neighborhood': self.neighborhood,
             'radius': self.radius,
             'iteration': self.iteration,
             'phase': self.phase,
@@ -235,9 +236,10 @@ class RobotLearner:
     @classmethod
     def from_dict(cls, d, rng):
         """Rebuild a learner; rng (same bit generator type) is set to the saved state."""
-        params = pso.PsoParams(**d['params'])
+        params = pso.PsoParams(**{_RENAMED.get(k, k): v for k, v in d['params'].items()})
         parts = [pso.particle_from_dict(p) for p in d['particles']]
-        self = cls(d['robot_id'], [p.id for p in parts], params, d['neighbourhood'],
+        neighborhood = d['neighborhood'] if 'neighborhood' in d else d['neighbourhood']
+        self = cls(d['robot_id'], [p.id for p in parts], params, neighborhood,
                    d['radius'], rng, _init=False)
         self.particles = {p.id: p for p in parts}
         self.iteration = int(d['iteration'])

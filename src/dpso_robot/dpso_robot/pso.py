@@ -14,7 +14,7 @@ import numpy as np
 
 @dataclass
 class PsoParams:
-    swarm_size: int = 10
+    particles: int = 10
     pw: float = 2.0       # attraction to the personal best
     nw: float = 2.0       # attraction to the neighbourhood best
     w: float = 0.8        # inertia
@@ -41,7 +41,7 @@ def init_particle(pid, params, rng):
     return Particle(int(pid), pos, vel)
 
 
-def move(particle, neighbourhood_best_position, params, rng):
+def move(particle, neighborhood_best_position, params, rng):
     """v = w v + pw U (x* - x) + nw U (x*_n - x), clamp v, x += v (in place).
 
     Two independent U[0, 1) draws per dimension: all pw draws, then all nw draws.
@@ -52,7 +52,7 @@ def move(particle, neighbourhood_best_position, params, rng):
     x = particle.position
     r1 = rng.random(params.dim)
     r2 = rng.random(params.dim)
-    nbest = np.asarray(neighbourhood_best_position, dtype=float)
+    nbest = np.asarray(neighborhood_best_position, dtype=float)
     v = (params.w * particle.velocity
          + params.pw * r1 * (particle.best_position - x)
          + params.nw * r2 * (nbest - x))

@@ -82,7 +82,7 @@ class RobotNode(Node):
         self._ckpt = None
         cfg = AgentConfig(iterations=int(p['iterations']), eval_seconds=float(p['eval_seconds']),
                           shuffle_seconds=float(p['shuffle_seconds']), shuffle=p['shuffle'],
-                          final_repeats=int(p['final_select_repeats']),
+                          final_select_repeats=int(p['final_select_repeats']),
                           max_speed=float(p['max_speed']),
                           realign_iterations=int(p['realign_iterations']))
         self.cfg = cfg
@@ -132,12 +132,12 @@ class RobotNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))   # wall time
         self.get_logger().info(
             f'robot {self.rid}: task={p["task"]} particles={self.assignment[self.rid]} '
-            f'neighbourhood={p["neighborhood"]} iteration={getattr(self.learner, "iteration", 0)}')
+            f'neighborhood={p["neighborhood"]} iteration={getattr(self.learner, "iteration", 0)}')
 
     # --- set-up ---------------------------------------------------------------
     def _make_agent(self, cfg):
         p = self.p
-        params = PsoParams(swarm_size=int(p['particles']))
+        params = PsoParams(particles=int(p['particles']))
         agent = Agent(RobotLearner(self.rid, self.assignment[self.rid], params, p['neighborhood'],
                                    float(p['radius']), seeds.learner_rng(p['seed'], self.rid)),
                       cfg, seeds.shuffle_rng(p['seed'], self.rid))
@@ -427,7 +427,7 @@ class RobotNode(Node):
                 self.csv.write([self.rid, self.p['task'], d['iteration'], d['particle_id'],
                                 d['kind'], repr(float(d['score']))])
         elif ev.kind == 'moved':
-            self.neighbours = sorted({n for ids in ev.data['neighbourhoods'].values() for n in ids})
+            self.neighbours = sorted({n for ids in ev.data['neighborhoods'].values() for n in ids})
         elif ev.kind == 'checkpoint' and self._ckpt:
             try:
                 save_state(self._ckpt, self.schedule.to_dict())

@@ -7,7 +7,7 @@ from dpso_common.config import (CONTROL_DT, FINAL_TEST, MAX_SPEED, RELPOS_RATE, 
 
 from .agent import SHUFFLES
 from .controller import NUM_WEIGHTS as N_WEIGHTS
-from .learner import NEIGHBOURHOODS
+from .learner import NEIGHBORHOODS
 
 PARTICLES = Param('particles', int, 10, 'PSO particles in the swarm (Table 1)', lo=1, hi=1000)
 ITERATIONS = Param('iterations', int, 50, 'PSO iterations after the initial evaluation '
@@ -20,7 +20,7 @@ SHUFFLE = Param('shuffle', str, 'reposition', "shuffle: 'random_walk' (real robo
                 "'reposition' (simulator) or 'none' (stand still for the window)",
                 choices=SHUFFLES)
 NEIGHBORHOOD = Param('neighborhood', str, 'lbest', 'PSO neighbourhood model (Sec. 4.1)',
-                     choices=NEIGHBOURHOODS)
+                     choices=NEIGHBORHOODS)
 RADIUS = Param('radius', float, 1.2, 'Model B communication radius', 'm', lo=0.0, hi=100.0)
 FINAL_SELECT_REPEATS = Param('final_select_repeats', int, 5, 'final selection: evaluations '
                              'per candidate (0 = skip the end protocol)', lo=0, hi=10000)

@@ -18,12 +18,12 @@ ITERATION_WINDOW = 5   # a best more than this many iterations away from ours is
 
 
 def check_particle_best(robot_id, particle_id, iteration, position, performance, evaluations,
-                        owner_of, my_iteration, swarm_size, robots=None):
+                        owner_of, my_iteration, particles, robots=None):
     """owner_of: {particle id: robot id that manages it}; robots: team size (None: not checked,
     an out-of-team sender is then 'not_owner')."""
     if robots is not None and not 0 <= robot_id < robots:
         return 'unknown_robot'
-    if not 0 <= particle_id < swarm_size:
+    if not 0 <= particle_id < particles:
         return 'unknown_particle'
     if owner_of.get(particle_id) != robot_id:
         return 'not_owner'
@@ -103,11 +103,11 @@ def check_evaluation_record(robot_id, particle_id, iteration, kind, performance,
     return None
 
 
-def check_status(robot_id, phase, neighbours, values, robots, swarm_size):
+def check_status(robot_id, phase, neighbours, values, robots, particles):
     """values: the status's float fields (elapsed, performances)."""
     if not 0 <= robot_id < robots:
         return 'unknown_robot'
-    if len(neighbours) > swarm_size:
+    if len(neighbours) > particles:
         return 'oversized'
     if phase not in PHASES:
         return 'unknown_phase'

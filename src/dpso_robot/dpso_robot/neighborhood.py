@@ -11,12 +11,12 @@ positioning system, never true poses. Inputs are assumed already validated
 """
 
 
-def lbest(particle_id, swarm_size):
+def lbest(particle_id, particles):
     """Ring with one neighbour each side modulo swarm size: [left, right].
 
     Deduplicated for small swarms (swarm of 2 -> [other]; swarm of 1 -> [])."""
-    left = (particle_id - 1) % swarm_size
-    right = (particle_id + 1) % swarm_size
+    left = (particle_id - 1) % particles
+    right = (particle_id + 1) % particles
     out = []
     for j in (left, right):
         if j != particle_id and j not in out:

@@ -1,6 +1,6 @@
 import pytest
 
-from dpso_robot.neighbourhood import best_of, lbest, model_a, model_b
+from dpso_robot.neighborhood import best_of, lbest, model_a, model_b
 
 
 def test_ring_wraps_at_both_ends():
