@@ -77,7 +77,7 @@ def test_a_robot_cut_off_for_two_iterations_realigns_into_the_swarms_window(who,
     late, others = team[who], [r for i, r in enumerate(team) if i != who]
     [(k, d)] = late.steps_of('realigned')
     # it was in iteration 1 (never finished) when the swarm broadcast iteration 2
-    assert (d['from'], d['to'], d['skipped']) == (1, 2, [1])
+    assert (d['from'], d['to'], d['skipped'], d['not_evaluated']) == (1, 2, [1], [1, 2])
     assert d['elapsed'] == pytest.approx((at - 62) * DT)
     # it broadcast its bests again, as of iteration 2, at once
     assert k == at and [[r.iteration for r in d['records']]

@@ -119,8 +119,11 @@ class Agent:
         target, stamp = self.progress.current()
         target = min(target, self.cfg.iterations)
         lr = self.learner
-        skipped = list(range(lr.iteration + (lr.phase == 'move'), target))
-        info = {'from': lr.iteration, 'to': target, 'skipped': skipped}
+        first = lr.iteration + (lr.phase == 'move')          # the first not yet evaluated
+        # skipped: iterations it never broadcasts; not_evaluated: those it never evaluates
+        # (the target's too: it broadcasts the target's bests as they stand)
+        info = {'from': lr.iteration, 'to': target, 'skipped': list(range(first, target)),
+                'not_evaluated': list(range(first, target + 1))}
         records = lr.skip_to(target)
         elapsed = 0.0 if stamp is None else \
             min(max((now - stamp) * 1e-9, 0.0), self.cfg.shuffle_seconds)

@@ -443,7 +443,7 @@ class RobotNode(Node):
             self.get_logger().warn(
                 f'fell behind the swarm: realigned from iteration {d["from"]} to the exchange '
                 f'window of iteration {d["to"]} ({d["elapsed"]:.2f} s into it); iterations '
-                f'{d["skipped"]} skipped')
+                f'{d["not_evaluated"]} not evaluated')
 
     def _signed(self, m):
         return m if self.signer is None else self.signer.sign(m)
