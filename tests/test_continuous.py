@@ -169,3 +169,40 @@ def test_scripts_run_continuous_on_the_ros_path(ros_env, tmp_path):
         got = [(int(e['iteration']), e['kind'], float(e['performance'])) for e in evs
                if int(e['robot']) == r]
         assert sorted(got) == sorted(want), r
+
+
+def test_a_restarted_simulator_gets_the_arena_changes_again(ros_env, processes, tmp_path):
+    """--continuous with --on-child-exit restart, the simulator killed after the posts appeared:
+    the new one (sim time 0, no post) gets the posts in force at once and the move still to
+    come later, so the swarm learns on in the arena it had and sees the move. (In lockstep the
+    new simulator also waits for them: without them it would never step.)"""
+    import os
+    import re
+    import signal
+    from run_files import read_json, wait_for
+    out, cfg = tmp_path / 'run', tmp_path / 'realtime.yaml'
+    cfg.write_text('mode: realtime\nrealtime_factor: 2.0\nstep_timeout: 1.0\n')
+    cmd = [sys.executable, '-m', 'dpso_experiments.run', '--config', str(cfg), '--continuous',
+           '--robots', '2', '--particles', '2', '--iterations', '5', '--eval-seconds', '2.0',
+           '--shuffle-seconds', '1.0', '--obstacles-at', '1', '--obstacles-move-at', '4',
+           '--obstacles', '3', '--seed', '7', '--on-child-exit', 'restart', '--out', str(out)]
+    run = processes.start(cmd, log_path=str(tmp_path / 'run.log'))
+    sim_log = out / 'logs' / 'arena_sim.log'
+    landed = re.compile(r'obstacles at sim time ([0-9.]+) s: 3 post')
+    try:
+        wait_for(lambda: sim_log.exists() and landed.search(sim_log.read_text()), 120,
+                 'the posts', run)
+        os.killpg(read_json(out / 'pids.json')['arena_sim'], signal.SIGKILL)
+        rc = run.wait(timeout=180)
+    finally:
+        processes.stop_run(run)
+    assert rc == 0, (tmp_path / 'run.log').read_text()[-3000:]
+    s = json.load(open(out / 'summary.json'))
+    assert s['status'] == 'completed' and s['restarts'] == {'arena_sim': 1}
+    assert [c['iteration'] for c in s['continuous']['changes']] == [1, 4]
+    before, after = sim_log.read_text().split('restarting it with the same arguments')
+    assert len(landed.findall(before)) == 1           # the posts appeared; then the kill
+    times = [float(t) for t in landed.findall(after)]
+    # the new simulator: the posts again as soon as it is up (it runs in real time: when the
+    # orchestrator has found its service), then the move, later
+    assert len(times) == 2 and times[0] < times[1], after[-2000:]

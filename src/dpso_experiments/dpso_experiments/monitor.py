@@ -41,6 +41,7 @@ class SwarmMonitor(Node):
         self.callbacks = 0             # messages handled (lets the caller drain its queue)
         self.senders = {}              # robot -> set of robots whose bests it could have heard
         self.phase_sim = {}            # phase -> latest sim time seen [s] (each phase restarts)
+        self.last_stamp = 0.0          # [s] the sim time of the last stamped message
         self.create_subscription(EvaluationRecord, '/swarm/evaluations', self.on_eval,
                                  qos.EVALUATIONS_SUB)
         self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, qos.SWARM_SUB)
@@ -69,6 +70,7 @@ class SwarmMonitor(Node):
     def _stamp(self, h):
         t = h.stamp.sec + h.stamp.nanosec * 1e-9
         self.phase_sim[self.phase] = max(self.phase_sim.get(self.phase, 0.0), t)
+        self.last_stamp = t         # [s] (a restarted simulator's clock starts again at 0)
         return t
 
     def on_eval(self, m):

@@ -9,7 +9,6 @@ import shutil
 import signal
 import time
 
-import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
@@ -17,13 +16,10 @@ from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
 from dpso_robot.signing import provision_run
-from dpso_common import qos
-from dpso_common.khepera import CONTROL_DT
 from dpso_common.spin import make_executor
-from dpso_interfaces.msg import Obstacles
-from dpso_interfaces.srv import SetObstacles
 
-from . import continuous, phases, protocol, run_nodes
+from . import phases, protocol, run_nodes
+from .arena_changes import ArenaChangeRequests, RefusedChange
 from .monitor import SwarmMonitor
 from .processes import ProcessGroup
 from .results import RunResults
@@ -47,7 +43,6 @@ def ros_args(params):
 
 
 RECORD_SETTLE = 0.5  # [s] of wall time a phase's last messages get to reach the recorder
-DT_NS = round(CONTROL_DT * 1e9)
 
 
 class ChildFailed(Exception):
@@ -71,7 +66,7 @@ class SwarmRun:
         self.key_dir = run_nodes.key_dir(self.out)
         self.run_nonce = provision_run(self.key_dir, opts.robots)
         self.arena_plan = run_nodes.arena_plan(vars(opts))    # --continuous: {iteration: posts}
-        self.change_calls = {}                               # iteration -> its request
+        self.arena_changes = None                            # its ArenaChangeRequests
 
     def _write_pids(self):
         """out/pids.json: {child name: pid (= its process group)} of the children running now,
@@ -105,7 +100,11 @@ class SwarmRun:
         a new time base); with stop the run ends (exit code 3)."""
         if self.interrupted:
             raise KeyboardInterrupt
-        self.land_changes()
+        if self.arena_changes and self.monitor.phase == 'learn':
+            try:
+                self.arena_changes.tick()
+            except RefusedChange as e:
+                raise ChildFailed(str(e)) from None
         if time.monotonic() > self.wall0 + self.o.timeout:
             raise TimeoutError(f'run exceeded --timeout {self.o.timeout:g} s')
         for name, rc in self.procs.exited():
@@ -116,48 +115,13 @@ class SwarmRun:
                 tqdm.write(msg)
                 self.procs.note(name, f'--- scripts/run: {msg} ---')
                 self.results.restarts[name] = self.results.restarts.get(name, 0) + 1
+                if name == 'arena_sim' and self.arena_changes:
+                    self.arena_changes.simulator_restarted(self.monitor.last_stamp)
+                    self.monitor.last_stamp = 0.0
                 self.procs.restart(name)
             else:
                 raise ChildFailed(f'{name} exited with code {rc} '
                                   f'(log: {self.procs.children[name].log_path})')
-
-    # --- never-ending learning ---------------------------------------------------------
-    def land_changes(self):
-        """--continuous: once the simulator serves set_obstacles, ask it for every change of
-        the plan, each to land after the step continuous.landing_steps names (the engine's
-        step: in lockstep the run is the engine's); /arena_sim/obstacles says when each did."""
-        if not self.arena_plan or self.monitor.phase != 'learn':
-            return
-        for j, fut in self.change_calls.items():
-            if fut.done() and not fut.result().success:
-                raise ChildFailed(f'arena_sim refused the obstacles of iteration {j}: '
-                                  f'{fut.result().message}')
-        if self.change_calls or not self.obstacle_client.service_is_ready():
-            return
-        o = vars(self.o)
-        from .engine import start_readings
-        starts = start_readings(run_nodes.start_offsets(o, o['robots']) or [0.0] * o['robots'])
-        steps = continuous.landing_steps(self.arena_plan, o['particles'] // o['robots'],
-                                         o['eval_seconds'], o['shuffle_seconds'], CONTROL_DT,
-                                         starts)
-        for j, layout in sorted(self.arena_plan.items()):
-            req = SetObstacles.Request(x=[float(v) for v in layout[:, 0]],
-                                       y=[float(v) for v in layout[:, 1]],
-                                       radius=[float(v) for v in layout[:, 2]])
-            req.stamp.sec, req.stamp.nanosec = divmod(steps[j] * DT_NS, 1_000_000_000)
-            self.change_calls[j] = self.obstacle_client.call_async(req)
-
-    def on_obstacles(self, m):
-        """A change landed (the simulator's latched /arena_sim/obstacles)."""
-        layout = np.column_stack([np.array(m.x), np.array(m.y), np.array(m.radius)])
-        j = next((j for j, lay in self.arena_plan.items() if lay.shape == layout.shape and
-                  np.array_equal(lay, layout)), None)
-        if j is None or any(c['iteration'] == j for c in self.results.changes):
-            return                      # the empty arena at start-up, or heard again
-        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-        self.results.changes.append(continuous.change_row(j, t, layout, m.displaced))
-        what = 'appeared' if j == min(self.arena_plan) else 'moved'
-        tqdm.write(f'iteration {j}: obstacles {what} (sim time {t:.3f} s)')
 
     # --- phases ----------------------------------------------------------------------
     def run_phase(self, phase, weights=None):
@@ -190,10 +154,8 @@ class SwarmRun:
                                     key_dir=self.key_dir, run_nonce=self.run_nonce,
                                     max_records=2 * per_robot)   # a restart may redo some
         if self.arena_plan:     # before the executor takes the node: it serves what it finds
-            self.obstacle_client = self.monitor.create_client(SetObstacles,
-                                                              '/arena_sim/set_obstacles')
-            self.monitor.create_subscription(Obstacles, '/arena_sim/obstacles',
-                                             self.on_obstacles, qos.OBSTACLES)
+            self.arena_changes = ArenaChangeRequests(self.monitor, vars(o), self.arena_plan,
+                                                     self.results.changes)
         self.executor = make_executor()     # the EventsExecutor: poses arrive every step
         self.executor.add_node(self.monitor)
         self.results.monitor = self.monitor
