@@ -19,19 +19,22 @@ class Feeder:
     def __init__(self, n, domain):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+        from rclpy.qos import QoSProfile, QoSReliabilityPolicy
         from dpso_interfaces.msg import RelativePositions, TruePoses
         self.rclpy, self.TruePoses = rclpy, TruePoses
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
         self.node = rclpy.create_node('test_feeder', context=self.ctx)
+        # deep queues on both sides: a loaded machine delays the test's own thread, and what
+        # the node sent must not be lost here (the node's QoS is what a robot gets)
         self.pub = self.node.create_publisher(
             TruePoses, '/arena_sim/true_poses',
-            QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
+            QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE))
         self.got = [[] for _ in range(n)]
+        sensor_deep = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.BEST_EFFORT)
         self.subs = [self.node.create_subscription(
             RelativePositions, f'robot_{i}/relative_positions',
-            lambda m, i=i: self.got[i].append(m), qos_profile_sensor_data) for i in range(n)]
+            lambda m, i=i: self.got[i].append(m), sensor_deep) for i in range(n)]
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
