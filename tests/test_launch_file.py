@@ -120,10 +120,11 @@ def test_with_on_child_exit_stop_a_dead_robot_ends_the_run(processes, tmp_path):
     robot = subprocess.run(['pgrep', '-P', str(launched.pid), '-f', '__ns:=/robot_1'],
                            capture_output=True, text=True).stdout.split()
     os.kill(int(robot[0]), signal.SIGKILL)
-    rest, _ = launched.communicate(timeout=120)      # it ends by itself
+    rest, _ = launched.communicate(timeout=120)      # it ends by itself, failed: exit 1
     text = ''.join(lines) + rest
-    assert launched.returncode == 0, text
+    assert launched.returncode == 1, text
     assert 'robot_1 exited with code -9: stopping the run' in text and 'respawning' not in text
+    assert 'Caught exception in launch (see debug for traceback): robot_1 exited' in text
     assert text.count('has died') == 1 and not [b for b in BAD if b in text], text
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['status'] == 'child failed: robot_1 exited with code -9'

@@ -177,8 +177,7 @@ class LaunchRun:
         why = f'{name} exited with code {rc}'
         with open(run_nodes.failure_path(self.out), 'w') as f:
             f.write(why + '\n')
-        return [LogInfo(msg=f'{why}: stopping the run (on_child_exit:=stop)'),
-                EmitEvent(event=Shutdown(reason=why))]
+        return [LogInfo(msg=f'{why}: stopping the run (on_child_exit:=stop)'), _failed(why)]
 
     def _respawn(self, context, spec):
         if context.is_shutdown or self.ending:   # its phase has ended meanwhile
@@ -194,7 +193,7 @@ class LaunchRun:
         if event.returncode != 0 or not (done or phase == last):
             why = (f'the results node of {phase} exited with code {event.returncode}'
                    if event.returncode else f'{phase} ended before it was done')
-            return [LogInfo(msg=why), EmitEvent(event=Shutdown(reason=why))]
+            return [_failed(why)]
         if phase == last:
             return [LogInfo(msg=f'run completed; results in {self.out}'),
                     EmitEvent(event=Shutdown(reason='run completed'))]
@@ -225,3 +224,16 @@ def _begin(context):
 
 def generate_launch_description():
     return LaunchDescription(arguments() + [OpaqueFunction(function=_begin)])
+
+
+class RunFailed(RuntimeError):
+    """The run could not finish (summary.json's status says why)."""
+
+
+def _failed(why):
+    """Stop the run so that `ros2 launch` exits with 1: launch logs an exception raised by an
+    action as one error line ("Caught exception in launch ...: why"), shuts every node down as
+    for a Shutdown event, and returns 1 (a Shutdown event alone gives 0)."""
+    def fail(context):
+        raise RunFailed(why)
+    return OpaqueFunction(function=fail)
