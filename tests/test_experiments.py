@@ -14,6 +14,7 @@ import pytest
 
 from dpso_experiments import experiment as ex
 from dpso_experiments import stats
+from dpso_experiments.archive import archived
 
 TINY = ['--runs', '2', '--iterations', '1', '--eval-seconds', '1', '--shuffle-seconds', '0.5',
         '--select-repeats', '1', '--final-test-repeats', '2', '--jobs', '1']
@@ -127,7 +128,7 @@ def test_resume_skips_finished_runs(tmp_path, capsys):
     capsys.readouterr()
     ex.main(args)       # restored from the archive the first invocation wrote
     assert '12 of 12 runs already done; running 0' in capsys.readouterr().err
-    assert json.loads(victim.read_text()) == kept
+    assert json.loads(victim.read_text()) == archived(kept) and 'evaluations' in kept
     victim.unlink()
     shutil.rmtree(tmp_path / 'archive')     # as after an interrupted first invocation
     ex.main(args)
@@ -173,7 +174,7 @@ def test_archive_round_trip(shared_runs, tmp_path, capsys):
     with gzip.open(out / 'archive' / 'sim_model_a.jsonl.gz') as f:
         lines = f.read().splitlines()
     assert [json.loads(x)['config']['seed'] for x in lines] == [0, 1]
-    assert json.loads(lines[1]) == run
+    assert json.loads(lines[1]) == archived(run) != run       # less the evaluations
     shutil.rmtree(out / 'runs')
     capsys.readouterr()
     ex.main(['all', '--report-only', '--out', str(out)])       # options from manifest.json
@@ -184,7 +185,7 @@ def test_archive_round_trip(shared_runs, tmp_path, capsys):
     # the same campaign command restores its runs from the archive instead of redoing them
     ex.main(['all', '--out', str(out)] + SHARED)
     assert f'{N_SHARED} of {N_SHARED} runs already done; running 0' in capsys.readouterr().err
-    assert json.loads((out / 'runs' / 'sim_model_a' / '1.json').read_text()) == run
+    assert json.loads((out / 'runs' / 'sim_model_a' / '1.json').read_text()) == archived(run)
     # an archived run that differs from the manifest is refused with a clear error
     shutil.rmtree(out / 'runs')
     bad = json.loads(lines[1])

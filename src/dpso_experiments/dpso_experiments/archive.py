@@ -1,15 +1,18 @@
 """What a report is made from, in a committable form.
 
     OUT/archive/<condition>.jsonl.gz   every run of the report, one JSON line per run (seed order;
-                                       the run file's dict, keys sorted), gzip without time stamp,
-                                       so the same runs give the same bytes
+                                       the run file's dict less its per-evaluation scores, keys
+                                       sorted), gzip without time stamp, so the same runs give
+                                       the same bytes
     OUT/manifest.json                  the campaign: each command that ran runs, the code commit,
                                        wall time (the campaign's total over resumed invocations),
                                        the options, and per archived run its seed and the sha256
                                        of its line
 
 OUT/runs/ (one file per run, not committed) is the working copy; with it absent the archive is
-read instead (a run line whose sha256 disagrees with the manifest is an error)."""
+read instead (a run line whose sha256 disagrees with the manifest is an error). The report reads
+no single evaluation, and they are 85 % of a run's bytes (10 MB a condition at 100 robots), so
+the archive leaves them out: a run restored from it has no 'evaluations'."""
 import gzip
 import hashlib
 import io
@@ -21,11 +24,18 @@ from dpso_common.files import write_json_atomic
 
 ARCHIVE = 'archive'
 MANIFEST = 'manifest.json'
-FORMAT = 'dpso-runs-jsonl-gz/1'
+FORMAT = 'dpso-runs-jsonl-gz/2'      # /1 kept the evaluations (still read)
+NOT_ARCHIVED = ('evaluations',)
+
+
+def archived(run):
+    """What the archive keeps of a run."""
+    return {k: v for k, v in run.items() if k not in NOT_ARCHIVED}
 
 
 def run_line(run):
-    return json.dumps(run, sort_keys=True, separators=(',', ':'), allow_nan=True).encode()
+    return json.dumps(archived(run), sort_keys=True, separators=(',', ':'),
+                      allow_nan=True).encode()
 
 
 def archive_path(out, condition):
