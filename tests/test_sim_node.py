@@ -171,6 +171,27 @@ def test_lockstep_clock_steps_once_per_answer_and_waits_for_silent_robot(
     assert 'silent' in log(tmp_path)
 
 
+def test_realtime_starts_once_every_robot_answered(processes, agent_factory, tmp_path):
+    """Realtime starts as lockstep does: a robot whose discovery is slow (here: it does not
+    answer for 2 s) does not start behind the others; then the world keeps wall time."""
+    rtf = 2.0
+    start_sim(processes, tmp_path, robots=2, seed=1, mode='realtime', realtime_factor=rtf,
+              startup_timeout=30.0)
+    a = agent_factory(2)
+    a.answering[1] = False
+    a.wait(lambda: len(a.ir_stamps[0]) >= 5, 20, 'step 0 to be re-published')
+    time.sleep(2.0)
+    assert {t for _, t in a.clock} == {0}, 'realtime stepped before every robot answered'
+    assert set(a.ir_stamps[0]) == {0}
+    a.answering[1] = True
+    a.wait(lambda: a.clock and a.clock[-1][1] > 0, 10, 'the world to start')
+    w0, c0 = a.clock[-1]
+    time.sleep(2.0)
+    w1, c1 = a.clock[-1]
+    assert abs((c1 - c0) * 1e-9 / (w1 - w0) / rtf - 1.0) < 0.2, ((c1 - c0) * 1e-9, w1 - w0)
+    assert 'starting realtime: every robot answered' in log(tmp_path)
+
+
 def _clearance(x, y, th, size):
     """Distance from (x, y) along heading th to the arena wall."""
     c, s = math.cos(th), math.sin(th)

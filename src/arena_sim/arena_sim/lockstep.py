@@ -8,8 +8,8 @@ step k's readings with a command stamped with step k's stamp. A robot that has n
 commands again. Before the start, step 0 is re-published every `startup_republish` s until every
 active robot has answered, or `startup_timeout` passes (the missing ones start silent). When no
 active robot is live the world pauses and re-publishes every `paused_republish` s.
-Realtime: the world steps on a timer; a robot whose last command is older than `step_timeout`
-is treated as stopped.
+Realtime: the world starts as in lockstep, then steps on a timer; a robot whose last command is
+older than `step_timeout` is treated as stopped.
 """
 from dataclasses import dataclass, field
 

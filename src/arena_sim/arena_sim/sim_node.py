@@ -34,7 +34,9 @@ startup step 0's readings are re-published every 0.1 s until every active robot 
 current readings every 0.5 s until one answers.  Commands stamped with an earlier step are counted
 and ignored (but show that a silent robot is alive again).
 ``realtime``: a wall timer steps every ``control_dt / realtime_factor`` with the latest commands; a
-robot whose last command is older than ``step_timeout`` wall seconds is treated as stopped.
+robot whose last command is older than ``step_timeout`` wall seconds is treated as stopped.  It
+starts as lockstep does (step 0 re-published until every active robot answered, or
+``startup_timeout``), so that a robot whose discovery is slow does not start behind the others.
 The protocol itself (who is owed, who is silent, when to step) is ``arena_sim.lockstep``.
 
 The node produces sim time, it does not use it.
@@ -202,16 +204,13 @@ class ArenaSim(Node):
         self.publish_obstacles()
         self.create_timer(REPUBLISH_PERIOD, self.refresh_listeners)
         self.lock = Lockstep(n, self.step_timeout, self.startup_timeout, time.monotonic(),
-                             STARTUP_REPUBLISH, REPUBLISH_PERIOD,
-                             started=self.mode == 'realtime')
-
-        if self.mode == 'lockstep':
-            self.get_logger().info(f'lockstep, {n} robots, seed {seed}: waiting for every robot '
-                                   f'to answer step 0 (at most {self.startup_timeout:g} s)')
-            self.create_timer(WATCHDOG_PERIOD, self.on_watchdog)
-        else:
-            self.get_logger().info(f'realtime x{rtf:g}, {n} robots, seed {seed}')
-            self.create_timer(dt / rtf, self.on_realtime_tick)
+                             STARTUP_REPUBLISH, REPUBLISH_PERIOD)
+        self.realtime_period = dt / rtf
+        # both modes start alike: step 0 re-published until every robot answered it
+        what = 'lockstep' if self.mode == 'lockstep' else f'realtime x{rtf:g}'
+        self.get_logger().info(f'{what}, {n} robots, seed {seed}: waiting for every robot '
+                               f'to answer step 0 (at most {self.startup_timeout:g} s)')
+        self.create_timer(WATCHDOG_PERIOD, self.on_watchdog)
 
     # ------------------------------------------------------------------ world <-> messages
     def sense(self):
@@ -346,6 +345,9 @@ class ArenaSim(Node):
             self.cmd[i] = twist_to_wheels(*v, self.cfg.axle_length)
             if self.lock.realtime_command(i, now):
                 self.get_logger().info(f'robot_{i} commands again')
+            if not self.lock.started:       # who answered step 0
+                self.lock.command(i, time_to_ns(msg.header.stamp), now)
+                self.maybe_start()
             return
         verdict, came_back = self.lock.command(i, time_to_ns(msg.header.stamp), now)
         if verdict == FUTURE:
@@ -359,17 +361,23 @@ class ArenaSim(Node):
         if came_back:
             self.get_logger().info(f'robot_{i} answers again; waiting for it again')
         if not self.lock.started:
-            if self.lock.everyone_answered(self.active):
-                if not self.recorder_ready():
-                    self.get_logger().info('every robot answered; waiting for the recorder',
-                                           throttle_duration_sec=2.0)
-                elif self.obstacle_requests < self.wait_for_obstacles:
-                    self.get_logger().info('every robot answered; waiting for the obstacles',
-                                           throttle_duration_sec=2.0)
-                else:
-                    self.start('every robot answered')
+            self.maybe_start()
             return
         self.try_advance()
+
+    def maybe_start(self):
+        """Start once every active robot answered step 0, the recorder (wait_for_recorder) and
+        the obstacles (wait_for_obstacles) are there."""
+        if not self.lock.everyone_answered(self.active):
+            return
+        if not self.recorder_ready():
+            self.get_logger().info('every robot answered; waiting for the recorder',
+                                   throttle_duration_sec=2.0)
+        elif self.obstacle_requests < self.wait_for_obstacles:
+            self.get_logger().info('every robot answered; waiting for the obstacles',
+                                   throttle_duration_sec=2.0)
+        else:
+            self.start('every robot answered')
 
     def on_recorder_matched(self, msg: String):
         self.recorder_matched = set(msg.data.split())
@@ -394,13 +402,17 @@ class ArenaSim(Node):
 
     def start(self, why):
         self.lock.started = True
-        self.get_logger().info(f'starting lockstep: {why}')
-        self.try_advance()
+        self.get_logger().info(f'starting {self.mode}: {why}')
+        if self.mode == 'realtime':
+            self.lock.last_cmd_wall[:] = time.monotonic()     # the wait was no silence
+            self.create_timer(self.realtime_period, self.on_realtime_tick)
+        else:
+            self.try_advance()
 
     def on_watchdog(self):
         self.rejections.maybe_write()
-        if self.done:
-            return
+        if self.done or (self.mode == 'realtime' and self.lock.started):
+            return      # realtime: on_realtime_tick watches the robots once started
         t = self.lock.tick(time.monotonic(), self.active)
         if t.start_missing is not None:
             self.get_logger().warning(f'startup_timeout: starting without robots {t.start_missing}')
@@ -463,11 +475,10 @@ class ArenaSim(Node):
         self.active = self.world.active
         self.poses = self.world.poses()
         res.success, res.message = True, ''
-        if self.mode == 'lockstep':
-            if not self.lock.started and self.lock.everyone_answered(self.active):
-                self.start('every active robot answered')
-            else:
-                self.try_advance()
+        if not self.lock.started:
+            self.maybe_start()
+        elif self.mode == 'lockstep':
+            self.try_advance()
         return res
 
 

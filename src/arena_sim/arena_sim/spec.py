@@ -39,9 +39,9 @@ SPEC = Spec(
     Param('max_steps', int, 0, 'stop after this many steps (0 = unlimited)', lo=0, hi=2**62),
     Param('log_every', int, 1000, 'debug log line (sim time, real-time factor) every N steps',
           lo=1, hi=10**9),
-    Param('wait_for_recorder', bool, False, 'lockstep: start stepping only once the bag '
+    Param('wait_for_recorder', bool, False, 'start stepping only once the bag '
           'recorder (dpso_experiments recorder) has matched every stream of the run'),
-    Param('wait_for_obstacles', int, 0, 'lockstep: start stepping only once this many '
+    Param('wait_for_obstacles', int, 0, 'start stepping only once this many '
           'set_obstacles requests were accepted (scripts/run --continuous: its changes)',
           lo=0, hi=1000),
     REJECTIONS_FILE.but(help='JSON file of rejected cmd_vel counts per reason ("" = none)'),
