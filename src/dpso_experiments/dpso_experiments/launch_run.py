@@ -17,7 +17,7 @@ import shutil
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction,
-                            RegisterEventHandler, TimerAction)
+                            RegisterEventHandler, SetEnvironmentVariable, TimerAction)
 from launch.event_handlers import OnProcessExit, OnProcessStart
 from launch.events import Shutdown, matches_action
 from launch.events.process import ShutdownProcess
@@ -223,7 +223,9 @@ def _begin(context):
 
 
 def generate_launch_description():
-    return LaunchDescription(arguments() + [OpaqueFunction(function=_begin)])
+    dds = [] if run_nodes.DDS_PROFILES in os.environ else [    # as scripts/run: fastdds.xml
+        SetEnvironmentVariable(run_nodes.DDS_PROFILES, run_nodes.dds_profiles())]
+    return LaunchDescription(arguments() + dds + [OpaqueFunction(function=_begin)])
 
 
 class RunFailed(RuntimeError):

@@ -1,6 +1,8 @@
 """Child processes of a distributed run: each in its own process group, each with its own log,
 all ended on stop (SIGINT, then SIGKILL to the whole group). An optional prefix puts a command
-before each child's own (scripts/run --prefix: e.g. on another host, in a network namespace)."""
+before each child's own (scripts/run --prefix: e.g. on another host, in a network namespace).
+With a fork server (forkserver.py; not with a prefix) a console script's child is forked from it
+instead of started as a fresh interpreter."""
 import os
 import shlex
 import signal
@@ -9,12 +11,22 @@ import time
 from dataclasses import dataclass
 
 
+NODES = (('arena_sim', 'arena_sim'), ('relpos_emulator', 'relpos_emulator'),
+         ('dpso_robot', 'robot'))       # (package, executable) of a run's nodes
+
+
+def executable(pkg, exe):
+    """The installed executable exe of ROS package pkg."""
+    from ament_index_python.packages import get_package_prefix
+    return os.path.join(get_package_prefix(pkg), 'lib', pkg, exe)
+
+
 @dataclass
 class Child:
     name: str
     argv: list
     log_path: str
-    proc: subprocess.Popen = None
+    proc: subprocess.Popen = None    # or forkserver.Forked
     restarts: int = 0
 
 
@@ -30,8 +42,9 @@ def prefix_argv(prefix, name):
 
 
 class ProcessGroup:
-    def __init__(self, env, log_dir, prefix=''):
+    def __init__(self, env, log_dir, prefix='', forks=None):
         self.env = env
+        self.forks = None if prefix else forks    # a forkserver.ForkServer, or None
         self.prefix = prefix      # shell words, '{name}' = the child's name (prefix_argv)
         self.log_dir = log_dir
         self.children = {}
@@ -44,11 +57,12 @@ class ProcessGroup:
         child = self.children.get(name) or Child(
             name, prefix_argv(self.prefix, name) + list(argv),
             os.path.join(self.log_dir, name + '.log'))
-        log = open(child.log_path, 'a')
-        child.proc = subprocess.Popen(child.argv, env=self.env, stdout=log,
-                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                      start_new_session=True)
-        log.close()
+        child.proc = self.forks and self.forks.spawn(child.argv, child.log_path, name)
+        if child.proc is None:
+            with open(child.log_path, 'a') as log:
+                child.proc = subprocess.Popen(child.argv, env=self.env, stdout=log,
+                                              stderr=subprocess.STDOUT,
+                                              stdin=subprocess.DEVNULL, start_new_session=True)
         self.children[name] = child
         if self.on_start is not None:
             self.on_start()

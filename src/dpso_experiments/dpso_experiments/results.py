@@ -11,7 +11,6 @@ import time
 from dpso_robot.agent import selection_means
 
 from . import pose_log, protocol, run_nodes, trajectories
-from .plots import plot_history
 
 STATE = 'results.json'      # in OUT/state: what the phases so far found (the launch path)
 
@@ -169,6 +168,7 @@ class RunResults:
                 w.writerow([e['phase'], e['robot'], e['particle'], e['iteration'], e['kind'],
                             repr(e['performance']), f"{e['sim_time']:.3f}"])
         if hist:
+            from .plots import plot_history     # matplotlib: 0.3 s, off the start-up path
             plot_history(hist, self.out, title=f"{o['robots']} robots, {o['neighborhood']}")
 
     def write_continuous(self, hist, evals):

@@ -10,11 +10,13 @@ import argparse
 import os
 import random
 import sys
+import time
 
 import yaml
 
 from dpso_common.config import ConfigError
 
+from .run_nodes import DDS_PROFILES, dds_profiles
 from .spec import SPEC, check
 
 class _Parser(argparse.ArgumentParser):
@@ -78,21 +80,67 @@ def parse_args(argv=None):
 
 
 def ros_env():
+    """The children's environment: this one, with a random ROS_DOMAIN_ID, localhost discovery
+    and config/fastdds.xml, each unless set already."""
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 100)))
+    env.setdefault(DDS_PROFILES, dds_profiles())
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
 
+INVOKED = 'DPSO_RUN_INVOKED'     # scripts/run sets it: the epoch time [s] it was invoked at
+
+
+def invoked_at():
+    """time.monotonic() at which the run was asked for: scripts/run's invocation (INVOKED,
+    when it is this run's: under a minute old), else this process's start. Start-up
+    (summary.json startup_seconds) and wall times count from there."""
+    now, mono = time.time(), time.monotonic()
+    try:
+        age = now - float(os.environ.pop(INVOKED))
+        if 0.0 <= age < 60.0:
+            return mono - age
+    except (KeyError, ValueError):
+        pass
+    try:
+        with open('/proc/self/stat') as f:
+            ticks = int(f.read().rsplit(')', 1)[1].split()[19])     # field 22: starttime
+        age = time.clock_gettime(time.CLOCK_BOOTTIME) - ticks / os.sysconf('SC_CLK_TCK')
+        return mono - max(age, 0.0)
+    except (OSError, ValueError, IndexError, AttributeError):
+        return mono
+
+
+def start_fork_server(opts, env):
+    """The nodes' fork server (forkserver.py; --fork-server, not with --prefix), or None."""
+    if not opts.fork_server or opts.prefix:
+        return None
+    from .forkserver import ForkServer
+    from .processes import NODES, executable
+    logs = os.path.join(opts.out, 'logs')
+    os.makedirs(logs, exist_ok=True)
+    try:
+        return ForkServer(env, [executable(p, e) for p, e in NODES],
+                          os.path.join(logs, 'forkserver.log'))
+    except OSError as e:                 # no subreaper (not Linux): fresh interpreters
+        print(f'fork server not started ({e}): every node starts a fresh interpreter',
+              file=sys.stderr)
+        return None
+
+
 def main(argv=None):
+    wall0 = invoked_at()
     opts = parse_args(argv)
     env = ros_env()
-    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID',
+                                           DDS_PROFILES)})
     from .shm import clean_stale_fastdds_shm
     clean_stale_fastdds_shm()         # left by processes killed in earlier runs
+    forks = start_fork_server(opts, env)      # it imports while this process does
     from .swarm_run import SwarmRun   # imports rclpy: after the environment is set
-    run = SwarmRun(opts, env)
+    run = SwarmRun(opts, env, wall0, forks)
     code = run.execute()
     sys.exit(code)
 

@@ -12,6 +12,16 @@ from dpso_common import seeds
 from dpso_common.khepera import CONTROL_DT
 from dpso_robot import spec as robot_spec
 
+DDS_PROFILES = 'FASTRTPS_DEFAULT_PROFILES_FILE'    # Fast DDS reads its defaults from it
+
+
+def dds_profiles():
+    """config/fastdds.xml of this package: a run's processes get it unless a profile is set
+    (more discovery announcements at start-up)."""
+    from ament_index_python.packages import get_package_share_directory
+    return os.path.join(get_package_share_directory('dpso_experiments'), 'config', 'fastdds.xml')
+
+
 PHASES = ('learn', 'alone', 'team')     # learning, then the end protocol's two tests
 STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
 LOCKSTEP_WAIT = 2.0  # [wall s] a robot holds a reading for relative positions / bests

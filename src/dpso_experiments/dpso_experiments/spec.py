@@ -65,6 +65,9 @@ SPEC = Spec(
     Param('prefix', str, '', "command put before every child's (shell words; {name} = the "
           "child's name: arena_sim, relpos_emulator, robot_<i>, recorder), e.g. 'ip netns "
           "exec host_{name}'; it must exec the command"),
+    Param('fork_server', bool, True, 'fork the nodes from one process that imported their code '
+          'once (each still a process of its own; start-up about 2 s shorter); off, or with a '
+          'prefix: each node a fresh interpreter'),
 )
 
 
@@ -84,9 +87,10 @@ BAG = Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<tim
 # swarm.launch.py's arguments: scripts/run's keys (the same Params) with the launch path's own
 # defaults (the paper's 50 iterations; a dead node respawns) and four of its own
 LAUNCH_DEFAULTS = {'iterations': robot.ITERATIONS.default, 'on_child_exit': 'restart'}
-# never-ending learning needs scripts/run, which calls the simulator's set_obstacles service
+# never-ending learning needs scripts/run, which calls the simulator's set_obstacles service;
+# launch starts its processes itself
 NOT_LAUNCHED = {p.name for p in (CONTINUOUS, OBSTACLES_AT, OBSTACLES_MOVE_AT, OBSTACLES,
-                                 OBSTACLE_RADIUS)}
+                                 OBSTACLE_RADIUS)} | {'fork_server'}
 LAUNCH = Spec(
     *(p.but(default=LAUNCH_DEFAULTS[p.name]) if p.name in LAUNCH_DEFAULTS else p for p in SPEC
       if p.name not in NOT_LAUNCHED),

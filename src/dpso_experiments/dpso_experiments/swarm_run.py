@@ -12,7 +12,6 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
-from ament_index_python.packages import get_package_prefix
 from tqdm import tqdm
 
 from dpso_robot.signing import provision_run
@@ -21,12 +20,8 @@ from dpso_common.spin import make_executor
 from . import phases, protocol, run_nodes
 from .arena_changes import ArenaChangeRequests, RefusedChange
 from .monitor import SwarmMonitor
-from .processes import ProcessGroup
+from .processes import ProcessGroup, executable
 from .results import RunResults
-
-
-def executable(pkg, exe):
-    return os.path.join(get_package_prefix(pkg), 'lib', pkg, exe)
 
 
 def ros_args(params):
@@ -50,15 +45,17 @@ class ChildFailed(Exception):
 
 
 class SwarmRun:
-    def __init__(self, opts, env):
+    def __init__(self, opts, env, wall0=None, forks=None):
+        """forks: a forkserver.ForkServer for the nodes (closed at the end), or None."""
         self.o = opts
         self.out = os.path.abspath(opts.out)
         os.makedirs(self.out, exist_ok=True)
         os.makedirs(run_nodes.state_dir(self.out), exist_ok=True)
-        self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'), opts.prefix)
+        self.forks = forks
+        self.procs = ProcessGroup(env, os.path.join(self.out, 'logs'), opts.prefix, forks)
         self.tap_dir = run_nodes.tap_dir(self.out)    # --record: the simulator's taps
         self.interrupted = False
-        self.results = RunResults(self.out, vars(opts))    # its restarts: summary.json's
+        self.results = RunResults(self.out, vars(opts), wall0)   # its restarts: summary's
         self.wall0 = self.results.wall0
         self.pids_path = os.path.join(self.out, 'pids.json')
         self.procs.on_start = self._write_pids
@@ -175,6 +172,8 @@ class SwarmRun:
             code, status = 4, str(e)
         finally:
             self.procs.stop()
+            if self.forks is not None:
+                self.forks.close()
             self.stop_recorder()
             self.results.write(status, final)
             self.results.write_pictures(final, log=tqdm.write)

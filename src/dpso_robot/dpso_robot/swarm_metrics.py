@@ -1,6 +1,5 @@
 """Swarm diversity and the expected number of neighbours (paper Section 5.1, Table 2)."""
 import numpy as np
-from scipy.spatial.distance import pdist
 
 
 def diversity(positions):
@@ -8,6 +7,7 @@ def diversity(positions):
     x = np.asarray(positions, dtype=float)
     if x.ndim != 2 or x.shape[0] < 2:
         return 0.0
+    from scipy.spatial.distance import pdist    # 0.3 s of imports: only where it is used
     return float(pdist(x).mean())
 
 

@@ -1,0 +1,200 @@
+"""scripts/run's children forked from one process that imported their code once.
+
+A node's Python process spends 0.4 to 0.7 s of CPU importing numpy, rclpy and its own modules
+before it does anything; a 10-robot run starts twelve at once on two cores, and that is most of
+its start-up. The fork server (`python -m dpso_experiments.forkserver EXE...`) imports the entry
+points of the console scripts EXE once, then forks a child from itself for every request. Each
+child is a process of its own, as a fresh interpreter would be: its own pid, session and process
+group (killpg reaches it), its own log on stdout and stderr, and its own rclpy context and DDS
+participant, made after the fork (the server initialises nothing of ROS). It runs its script's
+entry point with its own argv and exits with its exit code.
+
+Children are forked twice, so that they are reparented to the run (a child subreaper,
+`ForkServer` sets it), which waits for them as for any child of its own (`Forked`).
+
+Protocol: a JSON line per request on stdin, {"argv": [...], "log": path, "name": str}; a JSON
+line per answer on stdout, {"pid": N} or {"error": "..."}. EOF on stdin ends the server.
+"""
+import ctypes
+import gc
+import importlib
+import importlib.metadata
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+PR_SET_NAME, PR_SET_CHILD_SUBREAPER = 15, 36
+_EASY = re.compile(r"EASY-INSTALL-ENTRY-SCRIPT: '([^'=]+)==[^']*','([^']+)','([^']+)'")
+_FROM = re.compile(r'^from ([\w.]+) import (\w+)$', re.M)
+_entries = {}
+
+
+def entry_point(exe):
+    """The function a console script (an installed executable) runs, imported. ValueError for
+    an executable that is no Python console script."""
+    if exe not in _entries:
+        try:
+            with open(exe) as f:
+                text = f.read(4096)
+        except (OSError, UnicodeDecodeError) as e:
+            raise ValueError(f'{exe}: {e}') from None
+        m = _EASY.search(text)
+        if m:
+            dist, group, name = m.groups()
+            eps = importlib.metadata.distribution(dist).entry_points
+            ep = next((e for e in eps if e.group == group and e.name == name), None)
+            if ep is None:
+                raise ValueError(f'{exe}: no entry point {group}/{name} in {dist}')
+            fn = ep.load()
+        elif (m := _FROM.search(text)) and 'sys.exit(' in text:
+            fn = getattr(importlib.import_module(m.group(1)), m.group(2))
+        else:
+            raise ValueError(f'{exe}: not a Python console script')
+        _entries[exe] = fn
+    return _entries[exe]
+
+
+def _libc():
+    return ctypes.CDLL(None, use_errno=True)
+
+
+def _become(req):
+    """In the forked child: a session of its own, the log on stdout and stderr, no stdin,
+    the signal handling a fresh interpreter has, its name."""
+    os.setsid()
+    fd = os.open(req['log'], os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    nul = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(nul, 0)
+    os.close(nul)
+    sys.stdin = open(os.devnull)
+    signal.signal(signal.SIGINT, signal.default_int_handler)    # as Python starts it
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        _libc().prctl(PR_SET_NAME, req.get('name', 'node')[:15].encode(), 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
+def _answer(obj):
+    sys.stdout.write(json.dumps(obj) + '\n')
+    sys.stdout.flush()
+
+
+def serve():
+    """Answer requests until EOF (returns None); in a forked child, returns (entry, argv)."""
+    for line in sys.stdin:
+        try:
+            req = json.loads(line)
+            fn = entry_point(req['argv'][0])
+        except (ValueError, KeyError, IndexError, TypeError, ImportError) as e:
+            _answer({'error': repr(e)})
+            continue
+        r, w = os.pipe()
+        mid = os.fork()
+        if mid == 0:                       # the intermediate: fork the child, then go
+            os.close(r)
+            try:
+                pid = os.fork()
+            except OSError:
+                os._exit(1)
+            if pid == 0:
+                os.close(w)
+                _become(req)
+                return fn, list(req['argv'])
+            os.write(w, str(pid).encode())
+            os._exit(0)
+        os.close(w)
+        with os.fdopen(r, 'rb') as f:
+            got = f.read()
+        os.waitpid(mid, 0)                 # gone: the child is the run's now
+        _answer({'pid': int(got)} if got else {'error': 'fork failed'})
+    return None
+
+
+def main():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # the run stops its children itself
+    for exe in sys.argv[1:]:
+        try:
+            entry_point(exe)
+        except (ValueError, ImportError) as e:
+            print(f'forkserver: {e}', file=sys.stderr)
+    gc.collect()
+    gc.freeze()                            # imported once: shared, copy on write
+    job = serve()
+    if job is None:
+        return 0
+    fn, sys.argv = job
+    return fn()
+
+
+class Forked:
+    """A forked child, as subprocess.Popen's poll, wait and returncode see it (the run is its
+    subreaper, so it waits for it)."""
+
+    def __init__(self, pid):
+        self.pid, self.returncode = pid, None
+
+    def poll(self):
+        if self.returncode is None:
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:          # reaped elsewhere: its code is lost
+                self.returncode = 255
+            else:
+                if pid:
+                    self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self, timeout=None):
+        end = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if end is not None and time.monotonic() >= end:
+                raise subprocess.TimeoutExpired(f'pid {self.pid}', timeout)
+            time.sleep(0.01)
+        return self.returncode
+
+
+class ForkServer:
+    """The run's side: starts the server (which imports `preload`'s entry points at once, while
+    the run sets up) and asks it for children. spawn() returns None where it cannot fork one
+    (a dead server, an executable that is no console script): start that child as before."""
+
+    def __init__(self, env, preload, log_path):
+        if _libc().prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), 'PR_SET_CHILD_SUBREAPER')
+        with open(log_path, 'a') as log:
+            self.proc = subprocess.Popen(
+                [sys.executable, '-m', 'dpso_experiments.forkserver', *preload], env=env,
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True,
+                start_new_session=True)
+
+    def spawn(self, argv, log_path, name):
+        if self.proc.poll() is not None:
+            return None
+        try:
+            self.proc.stdin.write(json.dumps({'argv': argv, 'log': log_path,
+                                              'name': name}) + '\n')
+            self.proc.stdin.flush()
+            got = json.loads(self.proc.stdout.readline() or '{}')
+        except (OSError, ValueError):
+            return None
+        return Forked(got['pid']) if 'pid' in got else None
+
+    def close(self):
+        try:
+            self.proc.stdin.close()
+            self.proc.wait(timeout=2.0)
+        except (OSError, subprocess.TimeoutExpired):
+            self.proc.kill()
+            self.proc.wait()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""The fork server (dpso_experiments.forkserver): a forked child is a process of its own, as a
+fresh interpreter would be (its argv, exit code, log, session and process group, environment),
+the run reaps it, and what cannot be forked starts as before. The run's side runs in a
+subprocess: it makes that process a child subreaper, which the test process must not become."""
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+KID = '''
+import os, sys, time
+def main():
+    print('argv', sys.argv[1:], flush=True)
+    print('to stderr', file=sys.stderr, flush=True)
+    if sys.argv[1] == 'sleep':
+        time.sleep(60)
+    return int(sys.argv[1])
+'''
+SCRIPT = '#!{py}\nimport re\nimport sys\nfrom kid import main\nif __name__ == "__main__":\n' \
+         '    sys.exit(main())\n'
+DRIVER = '''
+import json, os, signal, sys, time
+from dpso_experiments.forkserver import ForkServer, Forked
+from dpso_experiments.processes import ProcessGroup
+exe, logs = sys.argv[1], sys.argv[2]
+env = dict(os.environ, KID_MARK='forked')
+forks = ForkServer(env, [exe], os.path.join(logs, 'forkserver.log'))
+group = ProcessGroup(env, logs, forks=forks)
+out = {}
+c = group.start('seven', [exe, '7'])
+out['forked'] = isinstance(c.proc, Forked)
+out['own_group'] = os.getpgid(c.proc.pid) == c.proc.pid != os.getpgid(0)
+out['seven'] = c.proc.wait(timeout=20)
+s = group.start('sleeper', [exe, 'sleep'])
+time.sleep(0.5)
+out['environ'] = open(f'/proc/{s.proc.pid}/environ').read().split('\\0').count('KID_MARK=forked')
+out['parent_is_run'] = int(open(f'/proc/{s.proc.pid}/stat').read().rsplit(')', 1)[1].split()[1]) == os.getpid()
+forks.close()                              # the server goes; its child stays the run's
+out['alive_after_server'] = s.proc.poll() is None
+group.kill('sleeper')
+out['killed'] = s.proc.wait(timeout=10)
+p = group.start('plain', ['/bin/sh', '-c', 'exit 3'])   # no console script: Popen
+out['plain_forked'] = isinstance(p.proc, Forked)
+out['plain'] = p.proc.wait(timeout=10)
+print(json.dumps(out))
+'''
+
+
+def test_a_forked_child_is_a_process_of_its_own(tmp_path, ros_env):
+    (tmp_path / 'kid.py').write_text(KID)
+    exe = tmp_path / 'kid'
+    exe.write_text(SCRIPT.format(py=sys.executable))
+    exe.chmod(0o755)
+    logs = tmp_path / 'logs'
+    logs.mkdir()
+    env = dict(ros_env, PYTHONPATH=f'{tmp_path}:{ros_env.get("PYTHONPATH", "")}')
+    p = subprocess.run([sys.executable, '-c', textwrap.dedent(DRIVER), str(exe), str(logs)],
+                       env=env, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr[-3000:]
+    out = json.loads(p.stdout.splitlines()[-1])
+    assert out == dict(forked=True, own_group=True, seven=7, environ=1, parent_is_run=True,
+                       alive_after_server=True, killed=-9, plain_forked=False, plain=3), out
+    log = (logs / 'seven.log').read_text()
+    assert "argv ['7']" in log and 'to stderr' in log       # its own stdout and stderr
+    assert 'forkserver' not in log
