@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from dpso_robot.learner import BestRecord, RobotLearner, assign_particles
+from dpso_robot.learner import BestRecord, RobotLearner, assign_particles, shared_record
 from dpso_robot.pso import PsoParams, consider_new, init_particle, move
 from dpso_robot.neighborhood import best_of, lbest
 from dpso_experiments.protocol import selected
@@ -108,6 +108,22 @@ def test_receive_ignores_older_and_own():
     assert L.known_bests[5].performance == 0.7
     assert L.receive(BestRecord(5, 5, 3, np.zeros(24), 0.6, 3))   # same iteration: newer info
     assert not L.receive(BestRecord(0, 0, 9, np.zeros(24), 1.0, 1))
+
+
+def test_a_received_best_is_never_the_senders_array():
+    """The learner keeps a copy of what it hears (a message's buffer, the sender's array), or
+    a shared record, which is read-only: no receiver can change what another one holds."""
+    L = RobotLearner(0, [0], P, 'lbest', 1.0, np.random.default_rng(3))
+    pos = np.ones(24)
+    L.receive(BestRecord(5, 5, 3, pos, np.float64(0.7), 2))
+    pos[:] = 0.0
+    kept = L.known_bests[5]
+    assert np.all(kept.position == 1.0) and type(kept.performance) is float
+    shared = shared_record(BestRecord(6, 6, 3, pos, 0.5, 1))
+    L.receive(shared)
+    assert L.known_bests[6] is shared                    # one copy for every receiver
+    with pytest.raises(ValueError):
+        shared.position[0] = 1.0
 
 
 def test_model_b_neighborhood_uses_ranges_and_known_only():

@@ -48,7 +48,7 @@ from dpso_common.config import OCCLUSION, RELPOS_RATE, ROBOTS, SEED
 from dpso_common.diff_drive import command_round_trip
 from dpso_common.khepera import CONTROL_DT, MAX_WHEEL_SPEED
 from dpso_robot.agent import Agent, AgentConfig, FixedSchedule
-from dpso_robot.learner import RobotLearner, assign_particles
+from dpso_robot.learner import RobotLearner, assign_particles, shared_record
 from dpso_robot import spec as robot_spec
 from dpso_robot.pso import PsoParams
 from dpso_robot.spec import check_team
@@ -342,9 +342,9 @@ class _Learning:
                                          'iteration': int(d['iteration']), 'kind': d['kind'],
                                          'performance': float(d['score'])})
             elif e.kind == 'broadcast':
-                for j, a in enumerate(agents):
-                    if j != i:
-                        for rec in e.data['records']:
+                for rec in map(shared_record, e.data['records']):   # one copy for all
+                    for j, a in enumerate(agents):
+                        if j != i:
                             a.hear(rec)
                 self._done(agents[i].learner.iteration)
                 due += [j for j, a in enumerate(agents) if j != i and a.realign_due()]

@@ -29,6 +29,22 @@ class BestRecord:
     count: int
 
 
+def shared_record(r):
+    """A copy of record r that every receiver may keep as it is: exact types, a read-only
+    position (the engine hands one to all the robots that hear a broadcast)."""
+    pos = np.array(r.position, dtype=float)
+    pos.flags.writeable = False
+    return BestRecord(int(r.particle_id), int(r.robot_id), int(r.iteration), pos,
+                      float(r.performance), int(r.count))
+
+
+def _shared(r):
+    return type(r) is BestRecord and type(r.position) is np.ndarray and \
+        not r.position.flags.writeable and r.position.dtype == np.float64 and \
+        type(r.performance) is float and type(r.particle_id) is int and \
+        type(r.robot_id) is int and type(r.iteration) is int and type(r.count) is int
+
+
 def record_to_dict(r):
     return {'particle_id': int(r.particle_id), 'robot_id': int(r.robot_id),
             'iteration': int(r.iteration), 'position': [float(x) for x in r.position],
@@ -159,16 +175,15 @@ class RobotLearner:
 
     # --- communication and movement --------------------------------------
     def receive(self, record):
-        """Store another particle's best if not own and at least as new as the known one."""
+        """Store another particle's best if not own and at least as new as the known one: a
+        copy, or the record itself where it is a shared one (shared_record)."""
         pid = int(record.particle_id)
         if pid in self.particles:
             return False
         known = self.known_bests.get(pid)
         if known is not None and record.iteration < known.iteration:
             return False
-        self.known_bests[pid] = BestRecord(pid, int(record.robot_id), int(record.iteration),
-                                           np.array(record.position, dtype=float),
-                                           float(record.performance), int(record.count))
+        self.known_bests[pid] = record if _shared(record) else shared_record(record)
         return True
 
     def neighborhood_of(self, particle_id, ranges=None):
