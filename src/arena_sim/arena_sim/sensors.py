@@ -96,16 +96,24 @@ class IrModel:
         # b = w.u, q = |w|^2 - C^2; first hit at t = b - sqrt(b^2 - q) when b^2 >= q and b > 0;
         # q < 0: the sensor is inside that circle -> t = 0.  Only pairs whose centres are within
         # R + C + reach can be seen: the others are culled first (readings are the same).
+        n, k = self.n, self.k
         px, py = poses[..., 0], poses[..., 1]                  # (A, n)
         cx = px[:, None, :] - px[:, :, None]                   # (A, i, j) = j - i
         cy = py[:, None, :] - py[:, :, None]
+        cx *= cx                                               # in place: cx^2 + cy^2
+        cy *= cy
+        cx += cy
         reach = R + C + self.reach
-        near = (cx * cx + cy * cy <= reach * reach) & target_mask[:, None, :] & self._not_self
-        pa, pi, pj = np.nonzero(near)                          # pairs, sorted by (arena, i)
-        if pa.size:
-            wx = px[pa, pj][:, None] - ox[pa, pi]              # (P, k)
-            wy = py[pa, pj][:, None] - oy[pa, pi]
-            b = wx * ux[pa, pi] + wy * uy[pa, pi]
+        near = cx <= reach * reach
+        near &= target_mask[:, None, :]
+        near &= self._not_self
+        obs, pj = np.divmod(np.flatnonzero(near), n)           # pairs, sorted by (arena, i)
+        if obs.size:                                           # obs = a n + i, tgt = a n + j
+            tgt = obs - obs % n + pj
+            ox, oy, ux, uy = (v.reshape(-1, k) for v in (ox, oy, ux, uy))
+            wx = px.reshape(-1)[tgt][:, None] - ox[obs]        # (P, k)
+            wy = py.reshape(-1)[tgt][:, None] - oy[obs]
+            b = wx * ux[obs] + wy * uy[obs]
             q = wx * wx + wy * wy - C * C
             disc = b * b - q
             hit = (disc >= 0.0) & ((b > 0.0) | (q < 0.0))
@@ -113,11 +121,11 @@ class IrModel:
             t = np.where(q < 0.0, 0.0, t)
             t = np.where(hit, t, np.inf)
             # nearest hit per observer (a, i): minimum over its pairs
-            key = pa * self.n + pi
-            first = np.flatnonzero(np.concatenate((_TRUE, key[1:] != key[:-1])))
+            first = np.flatnonzero(np.concatenate((_TRUE, obs[1:] != obs[:-1])))
             tmin = np.minimum.reduceat(t, first, axis=0)
-            ra, ri = pa[first], pi[first]
-            d[ra, ri] = np.fmin(d[ra, ri], tmin)
+            o = obs[first]
+            df = d.reshape(-1, k)                              # a view: d is updated
+            df[o] = np.fmin(df[o], tmin)
         return np.maximum(d, 0.0)
 
     def readings(self, poses: np.ndarray, target_mask: np.ndarray, u: np.ndarray,
