@@ -216,7 +216,7 @@ class _RelPos:
             p[:, 2] = wrap_angle(p[:, 2])
             meas = measure(p, self.cfg, self.rng, self.world._active[self.a])
             # ranges travel as float32 on the ROS path (RelativePositions): the same here
-            ranges = [{int(j): float(x) for j, x in zip(m.ids, m.ranges.astype(np.float32))}
+            ranges = [dict(zip(m.ids.tolist(), m.ranges.astype(np.float32).tolist()))
                       for m in meas]
             d = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
             self.result = (ranges, d)

@@ -29,20 +29,17 @@ class BestRecord:
     count: int
 
 
+class SharedRecord(BestRecord):
+    """A BestRecord that every receiver may keep as it is: made by shared_record only."""
+
+
 def shared_record(r):
-    """A copy of record r that every receiver may keep as it is: exact types, a read-only
-    position (the engine hands one to all the robots that hear a broadcast)."""
+    """A copy of record r with exact types and a read-only position, which every receiver
+    keeps as it is (the engine hands one to all the robots that hear a broadcast)."""
     pos = np.array(r.position, dtype=float)
     pos.flags.writeable = False
-    return BestRecord(int(r.particle_id), int(r.robot_id), int(r.iteration), pos,
-                      float(r.performance), int(r.count))
-
-
-def _shared(r):
-    return type(r) is BestRecord and type(r.position) is np.ndarray and \
-        not r.position.flags.writeable and r.position.dtype == np.float64 and \
-        type(r.performance) is float and type(r.particle_id) is int and \
-        type(r.robot_id) is int and type(r.iteration) is int and type(r.count) is int
+    return SharedRecord(int(r.particle_id), int(r.robot_id), int(r.iteration), pos,
+                        float(r.performance), int(r.count))
 
 
 def record_to_dict(r):
@@ -183,7 +180,7 @@ class RobotLearner:
         known = self.known_bests.get(pid)
         if known is not None and record.iteration < known.iteration:
             return False
-        self.known_bests[pid] = record if _shared(record) else shared_record(record)
+        self.known_bests[pid] = record if type(record) is SharedRecord else shared_record(record)
         return True
 
     def neighborhood_of(self, particle_id, ranges=None):
