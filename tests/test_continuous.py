@@ -13,7 +13,7 @@ import pytest
 from dpso_common.config import ConfigError
 from dpso_common.khepera import CONTROL_DT
 from dpso_robot.agent import segment_steps
-from dpso_experiments import campaign, continuous, experiment as ex, run
+from dpso_experiments import campaign, continuous, experiment as ex, protocol, run
 from dpso_experiments.engine import RunConfig, run_batch
 
 TINY = dict(iterations=4, eval_seconds=2.0, shuffle_seconds=0.5, final_select_repeats=1,
@@ -203,6 +203,10 @@ def test_a_restarted_simulator_gets_the_arena_changes_again(ros_env, processes, 
     before, after = sim_log.read_text().split('restarting it with the same arguments')
     assert len(landed.findall(before)) == 1           # the posts appeared; then the kill
     times = [float(t) for t in landed.findall(after)]
+    # sim time counts both simulators': together at least every evaluation and shuffle of the
+    # plan (the new one alone covers only what was left, from the robots' checkpoints)
+    plan = max(protocol.evaluation_plan(2, 2, 5))
+    assert s['sim_seconds'] >= plan * (2.0 + 1.0), s['sim_seconds']
     # the new simulator: the posts again as soon as it is up (it runs in real time: when the
     # orchestrator has found its service), then the move, later
     assert len(times) == 2 and times[0] < times[1], after[-2000:]

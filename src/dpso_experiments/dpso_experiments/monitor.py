@@ -15,6 +15,7 @@ from dpso_robot import signing, validation
 from dpso_robot.learner import assign_particles
 
 from . import protocol
+from .sim_time import SimTime
 
 KIND_NAME = {EvaluationRecord.KIND_NEW: 'new', EvaluationRecord.KIND_BEST: 'best',
              EvaluationRecord.KIND_SELECT: 'select', EvaluationRecord.KIND_FIXED: 'fixed'}
@@ -40,8 +41,7 @@ class SwarmMonitor(Node):
         self.status = {}               # robot -> LearningStatus
         self.callbacks = 0             # messages handled (lets the caller drain its queue)
         self.senders = {}              # robot -> set of robots whose bests it could have heard
-        self.phase_sim = {}            # phase -> latest sim time seen [s] (each phase restarts)
-        self.last_stamp = 0.0          # [s] the sim time of the last stamped message
+        self.sim_time = SimTime()      # sim s each phase covered, over simulator restarts
         self.create_subscription(EvaluationRecord, '/swarm/evaluations', self.on_eval,
                                  qos.EVALUATIONS_SUB)
         self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best, qos.SWARM_SUB)
@@ -67,10 +67,23 @@ class SwarmMonitor(Node):
     def sim_seconds(self):
         return float(sum(self.phase_sim.values()))
 
+    @property
+    def phase_sim(self):
+        """{phase: sim s covered}."""
+        return self.sim_time.by_phase()
+
+    @property
+    def last_stamp(self):
+        """[s] the sim time of the last stamped message (0 after a simulator restart)."""
+        return self.sim_time.last
+
+    def simulator_restarted(self):
+        """The simulator died and starts again at sim time 0: a new time base."""
+        self.sim_time.new_time_base(self.phase)
+
     def _stamp(self, h):
         t = h.stamp.sec + h.stamp.nanosec * 1e-9
-        self.phase_sim[self.phase] = max(self.phase_sim.get(self.phase, 0.0), t)
-        self.last_stamp = t         # [s] (a restarted simulator's clock starts again at 0)
+        self.sim_time.stamp(self.phase, t)
         return t
 
     def on_eval(self, m):

@@ -112,9 +112,10 @@ class SwarmRun:
                 tqdm.write(msg)
                 self.procs.note(name, f'--- scripts/run: {msg} ---')
                 self.results.restarts[name] = self.results.restarts.get(name, 0) + 1
-                if name == 'arena_sim' and self.arena_changes:
-                    self.arena_changes.simulator_restarted(self.monitor.last_stamp)
-                    self.monitor.last_stamp = 0.0
+                if name == 'arena_sim':
+                    if self.arena_changes:
+                        self.arena_changes.simulator_restarted(self.monitor.last_stamp)
+                    self.monitor.simulator_restarted()
                 self.procs.restart(name)
             else:
                 raise ChildFailed(f'{name} exited with code {rc} '

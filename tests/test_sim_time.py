@@ -1,0 +1,24 @@
+"""SimTime: the simulated time a run covered, across phases and simulator restarts."""
+from dpso_experiments.sim_time import SimTime
+
+
+def test_a_restarted_simulators_time_adds_to_the_old_ones():
+    st = SimTime()
+    for t in (0.0, 12.5, 12.4, 30.0):           # messages of several robots, a little out of order
+        st.stamp('learn', t)
+    st.new_time_base('learn')                   # the simulator died at 30 s and starts again
+    assert st.last == 0.0 and st.of('learn') == 30.0
+    st.stamp('learn', 30.0)                     # the dead one's, still on its way: nothing
+    st.stamp('learn', 29.9)                     # (a stamp below its last is the new clock's)
+    assert st.of('learn') == 30.0 + 29.9
+    st.stamp('learn', 40.0)                     # the new one passes the old one's last stamp
+    assert st.of('learn') == 70.0
+    st.stamp('alone', 8.0)                      # the next phase, its own simulator
+    assert st.by_phase() == {'alone': 8.0, 'learn': 70.0}
+
+
+def test_without_restarts_it_is_the_latest_stamp():
+    st = SimTime()
+    for t in (1.0, 3.0, 2.0):
+        st.stamp('learn', t)
+    assert st.by_phase() == {'learn': 3.0} and st.last == 2.0
