@@ -22,3 +22,11 @@ def test_without_restarts_it_is_the_latest_stamp():
     for t in (1.0, 3.0, 2.0):
         st.stamp('learn', t)
     assert st.by_phase() == {'learn': 3.0} and st.last == 2.0
+
+
+def test_a_restart_before_any_stamp_loses_nothing():
+    st = SimTime()
+    st.new_time_base('learn')                   # the simulator died before anyone heard it
+    st.stamp('learn', 0.0)
+    st.stamp('learn', 5.0)
+    assert st.of('learn') == 5.0

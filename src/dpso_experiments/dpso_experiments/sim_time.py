@@ -24,7 +24,7 @@ class SimTime:
     def new_time_base(self, phase):
         """The simulator of `phase` restarted: its clock starts again at 0."""
         self.before[phase] = self.of(phase)
-        self._old = self.latest.get(phase, 0.0)
+        self._old = self.latest.get(phase, 0.0) or None     # nothing heard: nothing late
         self.latest[phase] = 0.0
         self.last = 0.0
 
