@@ -57,6 +57,19 @@ class Feeder:
             time.sleep(0.05)
         raise AssertionError('relpos_emulator not discovered')
 
+    def warm_up(self, poses, timeout=20.0):
+        """Feed sim seconds 0 to 1 over and over until every robot has heard the node: its
+        publishers see our subscriptions later than we see them, and it sends to a robot only
+        once it sees one. Then forget what came; the next feed, going back in sim time,
+        restarts the node's schedule."""
+        end = time.monotonic() + timeout
+        while not all(self.got) and time.monotonic() < end:
+            feed(self, 16, poses)
+        assert all(self.got), 'relpos_emulator did not publish to every robot'
+        time.sleep(0.2)
+        for g in self.got:
+            g.clear()
+
     def publish(self, step, poses, active=None, ids=None):
         m = self.TruePoses()
         t = step * DT_NS
@@ -115,6 +128,7 @@ def test_rate_is_15_hz_of_sim_time(processes, feeder_factory, tmp_path):
     relpos = start_relpos(processes, tmp_path, robots=4, seed=3)
     f = feeder_factory(4)
     f.wait_connected()
+    f.warm_up(LAYOUT)
     steps = 250                                     # 16 s of sim time at 64 ms
     feed(f, steps, LAYOUT)
     time.sleep(0.5)
