@@ -30,3 +30,11 @@ def test_a_restart_before_any_stamp_loses_nothing():
     st.stamp('learn', 0.0)
     st.stamp('learn', 5.0)
     assert st.of('learn') == 5.0
+
+
+def test_a_restart_late_in_a_phase_does_not_hold_back_the_next():
+    st = SimTime()
+    st.stamp('learn', 50.0)
+    st.new_time_base('learn')                   # restarted; the phase ends before it is heard
+    st.stamp('alone', 60.0)                     # the next phase's own simulator
+    assert st.of('alone') == 60.0

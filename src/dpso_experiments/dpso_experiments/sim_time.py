@@ -10,21 +10,24 @@ class SimTime:
         self.before = {}        # phase -> sim s covered by its earlier time bases
         self.latest = {}        # phase -> latest stamp of its current time base [s]
         self.last = 0.0         # the last stamp heard [s]
-        self._old = None        # after a restart: the old time base's latest stamp [s]
+        self._old = {}          # phase -> after a restart: the old time base's latest stamp [s]
 
     def stamp(self, phase, t):
         """A message of `phase` stamped t [s]."""
         self.last = t
-        if self._old is not None:
-            if t >= self._old:
+        old = self._old.get(phase)
+        if old is not None:
+            if t >= old:
                 return          # the old time base's, late
-            self._old = None
+            del self._old[phase]
         self.latest[phase] = max(self.latest.get(phase, 0.0), t)
 
     def new_time_base(self, phase):
         """The simulator of `phase` restarted: its clock starts again at 0."""
         self.before[phase] = self.of(phase)
-        self._old = self.latest.get(phase, 0.0) or None     # nothing heard: nothing late
+        old = self.latest.get(phase, 0.0)
+        if old:                 # nothing heard: nothing late to ignore
+            self._old[phase] = old
         self.latest[phase] = 0.0
         self.last = 0.0
 
