@@ -4,7 +4,8 @@ discovering by multicast across it (SUBNET, the test's own ROS_DOMAIN_ID), in re
 same configuration runs twice: over clean links, and over links rate-limited until they queue
 and drop (tighter once learning runs) with robot 1's link cut for 4 s in the middle of the third
 of its five evaluations. Learning must complete every iteration and evaluation in both, and
-learn what the headless engine learns for this configuration, within its run-to-run noise.
+learn what the headless engine learns for this configuration, within its run-to-run noise
+(the spread of 200 engine runs).
 
 The longer version with its figures: scripts/bench multihost (dpso_experiments.bench_multihost).
 """
@@ -25,20 +26,19 @@ pytestmark = pytest.mark.skipif(bool(WHY), reason=f'network namespaces cannot be
 CONFIG = dict(robots=4, iterations=2, eval_seconds=6.0, neighborhood='model_a', seed=5)
 CUT_ROBOT, CUT_SECONDS = 1, 4.0
 IR_BYTES = 9 * 4          # nine float32 readings: the least an IrProximity message carries
-NOISE_RUNS = 24           # engine runs of the configuration: the run-to-run noise
+NOISE_RUNS = 200          # engine runs of the configuration: the run-to-run noise (10 s)
 
 
 def engine_spread():
-    """Mean and standard deviation over NOISE_RUNS engine seeds of the last iteration's best
-    and mean personal-best performance."""
+    """(NOISE_RUNS, 2): the last iteration's best and mean personal-best performance of
+    NOISE_RUNS engine seeds of the configuration."""
     cfgs = [engine.RunConfig(robots=CONFIG['robots'], particles=CONFIG['robots'],
                              iterations=CONFIG['iterations'],
                              eval_seconds=CONFIG['eval_seconds'],
                              neighborhood=CONFIG['neighborhood'], final=False, seed=s)
             for s in range(100, 100 + NOISE_RUNS)]
-    last = np.array([[o['history'][-1]['best'], o['history'][-1]['mean']]
+    return np.array([[o['history'][-1]['best'], o['history'][-1]['mean']]
                      for o in engine.run_batch(cfgs)])
-    return last.mean(axis=0), last.std(axis=0, ddof=1)
 
 
 def our_namespaces(tag):
@@ -152,9 +152,15 @@ def test_learning_over_a_lossy_network_with_a_cut_link(tmp_path, ros_env):
     # learning completed every iteration, every evaluation, on both networks ...
     last = {label: check_learning(r, label) for label, r in (('clean', clean),
                                                               ('faulty', faulty))}
-    # ... and learned what the engine learns for this configuration, within its noise
-    mean, sd = engine_spread()
+    # ... and learned what the engine learns for this configuration, within its noise. After
+    # two iterations that noise is far from normal (best: median 0.93, but 5 % of engine runs
+    # below 0.53, the lowest 0.29), so the bounds are the engine runs' own: each run at least
+    # as good as 199 in 200 of them, and the two runs no further apart than 199 in 200 pairs.
+    spread = engine_spread()
+    floor = np.percentile(spread, 0.5, axis=0)
     for label, h in last.items():
-        for k, (what, m, s) in enumerate(zip(('best', 'mean'), mean, sd)):
-            assert h[what] >= m - 3 * s, (label, what, h[what], m, s)
-    assert abs(last['faulty']['best'] - last['clean']['best']) <= 3 * np.sqrt(2) * sd[0]
+        for k, what in enumerate(('best', 'mean')):
+            assert h[what] >= floor[k], (label, what, h[what], floor[k])
+    b = spread[:, 0]
+    apart = np.percentile(np.abs(b[:, None] - b[None, :])[np.triu_indices(len(b), 1)], 99.5)
+    assert abs(last['faulty']['best'] - last['clean']['best']) <= apart, apart
