@@ -69,6 +69,13 @@ class IrModel:
         self.headings = np.deg2rad(np.asarray(headings_deg, dtype=np.float64))  # (k,)
         self.k = self.headings.size
         self._not_self = ~np.eye(self.n, dtype=bool)
+        self.kernels = None     # kernels.load(): compiled twins of distances and readings
+
+    def use_kernels(self, on: bool = True) -> bool:
+        """Run the compiled kernels (same numbers) where numba is present; returns whether."""
+        from . import kernels
+        self.kernels = kernels.load() if on else None
+        return self.kernels is not None
 
     def distances(self, poses: np.ndarray, target_mask: np.ndarray,
                   obstacles=None) -> np.ndarray:
@@ -80,6 +87,15 @@ class IrModel:
         ang = poses[..., 2:3] + self.headings                  # (A, n, k)
         ux = np.cos(ang)
         uy = np.sin(ang)
+        if self.kernels is not None:
+            if obstacles is None:
+                d = np.full(ux.shape, np.inf)
+            else:
+                d = ray_distances(poses[..., 0:1] + R * ux, poses[..., 1:2] + R * uy, ux, uy,
+                                  *obstacles)
+            self.kernels['ray_cast'](poses[..., 0], poses[..., 1], ux, uy, R, C, self.size,
+                                     R + C + self.reach, target_mask, d)
+            return d
         ox = poses[..., 0:1] + R * ux                          # sensor origins on the body edge
         oy = poses[..., 1:2] + R * uy
         # Walls x = 0, x = S, y = 0, y = S: for each axis the positive one of the two ray
@@ -135,6 +151,10 @@ class IrModel:
         u (A, n, k): the noise draws, U[-1, 1] for ``linear``, N(0, 1) for ``khepera3``;
         obstacles: as distances()."""
         d = self.distances(poses, target_mask, obstacles)
+        if self.kernels is not None and self.model == 'linear':
+            r = np.empty_like(d)
+            self.kernels['linear_readings'](d, u, self.range, self.noise, r)
+            return r
         if self.model == 'linear':
             r = np.maximum(1.0 - d / self.range, 0.0)          # d = inf -> 0
             r += self.noise * (1.0 - r) * u

@@ -190,21 +190,32 @@ class _Arena:
         if self.all_active and np.array_equal(self.rob_rows, np.arange(0, m, 2)) and \
                 np.array_equal(self.ctl_rows, np.arange(1, m, 2)):
             self.rob_sel, self.ctl_sel = slice(0, m, 2), slice(1, m, 2)   # views
+            self.uniform = len(order) == m + 1          # robots, controls, the static body
         else:
+            self.uniform = False
             self.rob_sel, self.ctl_sel = self.rob_rows, self.ctl_rows
         # velocities written each step: robots keep theirs (read back after the previous step)
         self.set_arr = np.zeros((len(order), 3))
         for i, r in self.rob_row_of.items():
             body = self.parts[i][0]
             self.set_arr[r] = (*body.velocity, body.angular_velocity)
-        self.set_buf.set_float_buf(self.set_arr)
+        self._got_flat = np.zeros(len(order) * 6 + 8)
+        self.bind(self.set_arr, self._got_flat)
+
+    def bind(self, set_arr, got_flat):
+        """Make set_arr (rows, 3) and got_flat (rows * 6 + 8,) the arrays pymunk.batch writes
+        and reads (Arenas binds views of one array per batch); set_arr takes the current
+        velocities. The reads get room to spare so that pymunk's push never grows
+        (reallocates) them: it does so when fewer than 3 free slots are left."""
+        set_arr[:] = self.set_arr
+        self.set_arr = set_arr
+        self.set_buf.set_float_buf(set_arr)
         self._set = _descriptor(_SET, self.set_buf)
         self._set_fa = self.set_buf._float_arr
-        # reads land straight in this array, with room to spare so that pymunk's push never
-        # grows (reallocates) it: it does so when fewer than 3 free slots are left
-        self._got_flat = np.zeros(len(order) * 6 + 8)
-        self.got = self._got_flat[:len(order) * 6].reshape(-1, 6)
-        self.get_buf.set_float_buf(self._got_flat)
+        self._got_flat = got_flat
+        rows = len(set_arr)
+        self.got = got_flat[:rows * 6].reshape(-1, 6)
+        self.get_buf.set_float_buf(got_flat)
         self._get = _descriptor(_GET, self.get_buf)
         self._get_fa = self.get_buf._float_arr
         self.got_rob = self.got[self.rob_sel]
@@ -270,10 +281,12 @@ class Arenas:
     """A independent arenas of n robots, stepped together (see module doc).
 
     rngs: one numpy Generator per arena (placement; IR noise and slip streams are spawned from
-    it). poses: (A, n, 3) initial poses, or None for random placement."""
+    it). poses: (A, n, 3) initial poses, or None for random placement. compiled: sense with
+    the compiled kernels where numba is present (kernels.py: the same numbers, faster; they
+    cost about a second to load, so the simulator node's one arena goes without)."""
 
     def __init__(self, config: WorldConfig, rngs: Sequence[np.random.Generator],
-                 poses: Optional[np.ndarray] = None) -> None:
+                 poses: Optional[np.ndarray] = None, compiled: bool = False) -> None:
         self.cfg = c = config
         self.rngs = list(rngs)
         self.A = A = len(self.rngs)
@@ -286,6 +299,7 @@ class Arenas:
         self.step_count = 0
         self.ir = IrModel(n, c.body_radius, c.arena_size, c.ir_range, c.ir_noise,
                           c.ir_headings_deg, c.ir_model, c.bumper_radius)
+        self.ir.use_kernels(compiled)
         streams = [r.spawn(2) for r in self.rngs]
         self._ir_rngs = [s[0] for s in streams]
         self._slip_rngs = [s[1] for s in streams]
@@ -293,6 +307,7 @@ class Arenas:
         self._slip_draws = np.zeros((A, DRAW_BLOCK, n, 2))
         self._ir_calls = 0
         self.arenas = [_Arena(c) for _ in range(A)]
+        self._bind()
         self._obstacles = [np.zeros((0, 3)) for _ in range(A)]   # (m, 3) posts per arena
         self._padded = None                    # obstacles.padded of them; None: no post
         if poses is None:
@@ -366,8 +381,21 @@ class Arenas:
         np.multiply(speed, np.sin(head), out=ctl[..., 1])
         ctl[..., 2] = om
         st, sub, h = self._state, c.substeps, self._h
-        for a, arena in enumerate(self.arenas):
-            arena.drive(ctl[a], sub, h, st[a])
+        if self._shared is not None:           # one numpy pass for all arenas, then pymunk
+            S, G = self._shared
+            S[:, 1::2] = ctl
+            for ptr, set_fa, set_d, get_fa, get_d in self._calls:
+                set_fa.num = 0
+                _each(ptr, _SET_FN, set_d)
+                for _ in range(sub):
+                    _step(ptr, h)
+                get_fa.num = 0
+                _each(ptr, _GET_FN, get_d)
+            st[:] = G
+            S[:, 0:-1:2] = G[..., 3:6]
+        else:
+            for a, arena in enumerate(self.arenas):
+                arena.drive(ctl[a], sub, h, st[a])
         self._pose[..., 0] = st[..., 1]
         self._pose[..., 1] = st[..., 2]
         self._pose[..., 2] = th = st[..., 0]
@@ -379,6 +407,25 @@ class Arenas:
         wheels[~self._active] = 0.0
         self._wheels = wheels
         self.step_count += 1
+
+    def _bind(self):
+        """Where every arena has all its robots in the space in the same body order, bind
+        their pymunk.batch arrays to views of two shared ones (step then copies for all arenas
+        at once); else each arena steps through its own (_Arena.drive)."""
+        ar = self.arenas
+        self._shared = None
+        if not all(x.uniform for x in ar):
+            for x in ar:                       # own arrays again
+                x.bind(x.set_arr.copy(), np.zeros_like(x._got_flat))
+            return
+        rows = len(ar[0].set_arr)
+        S = np.zeros((self.A, rows, 3))
+        flat = np.zeros((self.A, rows * 6 + 8))
+        for a, x in enumerate(ar):
+            x.bind(S[a], flat[a])
+        G = flat[:, :rows * 6].reshape(self.A, rows, 6)[:, 0:-1:2]    # robots (A, n, 6)
+        self._shared = (S, G)
+        self._calls = [(x.ptr, x._set_fa, x._set, x._get_fa, x._get) for x in ar]
 
     # ------------------------------------------------------------------ placement
     def set_pose(self, a: int, i: int, x: float, y: float, theta: float) -> None:
@@ -396,6 +443,7 @@ class Arenas:
         if active == self._active[a, i]:
             return
         self.arenas[a].set_active(i, active)
+        self._bind()
         if not active:
             self._wheels[a, i] = 0.0
         self._state[a, i, 3:] = 0.0

@@ -19,7 +19,8 @@ from .engine import RunConfig, run_batch
 def world_rate(arenas=32, n=10, seconds=3.0):
     """Control steps per second of one arena (world step + IR), `arenas` stepped together."""
     from arena_sim.world import Arenas, WorldConfig
-    w = Arenas(WorldConfig(n_robots=n), [np.random.default_rng(i) for i in range(arenas)])
+    w = Arenas(WorldConfig(n_robots=n), [np.random.default_rng(i) for i in range(arenas)],
+               compiled=True)
     cmds = np.random.default_rng(1).uniform(-0.25, 0.25, size=(64, arenas, n, 2)) + 0.1
     steps, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:

@@ -40,7 +40,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from arena_sim import spec as sim_spec
+from arena_sim import kernels, spec as sim_spec
 from arena_sim.world import Arenas, WorldConfig
 from dpso_common import seeds
 from dpso_common.angles import wrap_angle
@@ -403,7 +403,10 @@ def run_batch(cfgs, progress=None):
     A, n = len(cfgs), c0.robots
     wcfg = c0.world_config()
     dt = wcfg.control_dt
-    world = Arenas(wcfg, [seeds.world_rng(c.seed) for c in cfgs])
+    steps = max(protocol.evaluation_plan(n, c.particles, c.iterations, c.final_select_repeats)[0]
+                * (c.eval_seconds + c.shuffle_seconds) for c in cfgs) / dt
+    world = Arenas(wcfg, [seeds.world_rng(c.seed) for c in cfgs],
+                   compiled=kernels.worth(A * n * steps))
     runs, schedules, start = [], [], []
     clock = _RelPosClock(world, dt)
     for a, cfg in enumerate(cfgs):
@@ -520,7 +523,9 @@ def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
         scheds += [FixedSchedule(w, repeats, acfg, seeds.shuffle_rng(s, r))
                    for r in range(n_robots)]
     poses = None if start_poses is None else np.asarray(start_poses, dtype=float)
-    world = Arenas(wcfg, [seeds.world_rng(s) for s in seeds_], poses=poses)
+    steps = repeats * (eval_seconds + shuffle_seconds) / wcfg.control_dt
+    world = Arenas(wcfg, [seeds.world_rng(s) for s in seeds_], poses=poses,
+                   compiled=kernels.worth(len(seeds_) * n_robots * steps))
     teleports = [[seeds.teleport_rng(s, r) for r in range(n_robots)] for s in seeds_]
     track = []
     tick = arena_hook(world) if arena_hook is not None else None

@@ -1,0 +1,119 @@
+"""Optional compiled kernels (numba) of the world's hot loops, bit-identical to the numpy code.
+
+``load()`` returns the kernels, or None where numba is missing or ``DPSO_NUMBA=0``; callers
+then run the numpy code; ``worth()`` says whether a simulation is long enough to pay for
+loading them. Each kernel performs the same IEEE operations in the same order as
+its numpy twin (sensors.IrModel.distances / readings), leaves sin and cos to numpy (libm and
+numpy's SIMD versions may differ in the last bit) and is compiled without fast-math, so both
+give the same numbers (tests/test_kernels.py). Compiled code is cached next to this file.
+"""
+import math
+import os
+
+_loaded = None
+# robot-steps after which the kernels have paid for loading them (about 1.5 s a process:
+# numba and the cached machine code), at the 0.4 us per robot and step they save in batches
+PAYS_OFF = 4_000_000
+
+
+def worth(robot_steps: float) -> bool:
+    """Whether a simulation of robot_steps (robots x control steps) should use the kernels:
+    they are loaded already, or it is long enough to pay for loading them (DPSO_NUMBA=1:
+    always, =0: never)."""
+    return os.environ.get('DPSO_NUMBA') == '1' or bool(_loaded) or robot_steps >= PAYS_OFF
+
+
+def load():
+    """The kernels module namespace (a dict of functions), or None."""
+    global _loaded
+    if _loaded is None:
+        _loaded = _compile() if os.environ.get('DPSO_NUMBA', '1') != '0' else False
+    return _loaded or None
+
+
+def _compile():
+    try:
+        import numba
+    except ImportError:
+        return False
+    jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+
+    @jit
+    def fmin(a, b):                 # np.fmin: a NaN operand yields the other
+        if a != a:
+            return b
+        if b != b:
+            return a
+        return a if a <= b else b
+
+    @jit
+    def fmax(a, b):                 # np.fmax
+        if a != a:
+            return b
+        if b != b:
+            return a
+        return a if a >= b else b
+
+    @jit
+    def ray_cast(px, py, ux, uy, radius, contact, size, reach, target, d):
+        """sensors.IrModel.distances in place: d (A, n, k) holds inf, or the posts'
+        distances, and becomes the distance to the first wall, post or robot, >= 0.
+        px, py (A, n) positions; ux, uy (A, n, k) ray directions; target (A, n) visible."""
+        A, n, k = ux.shape
+        reach2 = reach * reach
+        cc = contact * contact
+        for a in range(A):
+            for i in range(n):
+                xi = px[a, i]
+                yi = py[a, i]
+                for s in range(k):      # walls: the exit wall of each axis
+                    vx = ux[a, i, s]
+                    vy = uy[a, i, s]
+                    ox = xi + radius * vx
+                    oy = yi + radius * vy
+                    ix = 1.0 / vx
+                    iy = 1.0 / vy
+                    tx = fmax((size - ox) * ix, -ox * ix)
+                    ty = fmax((size - oy) * iy, -oy * iy)
+                    d[a, i, s] = fmin(d[a, i, s], fmin(tx, ty))
+                for j in range(n):      # other robots within reach
+                    if j == i or not target[a, j]:
+                        continue
+                    cx = px[a, j] - xi
+                    cy = py[a, j] - yi
+                    if cx * cx + cy * cy > reach2:
+                        continue
+                    for s in range(k):
+                        vx = ux[a, i, s]
+                        vy = uy[a, i, s]
+                        wx = px[a, j] - (xi + radius * vx)
+                        wy = py[a, j] - (yi + radius * vy)
+                        b = wx * vx + wy * vy
+                        q = wx * wx + wy * wy - cc
+                        disc = b * b - q
+                        if disc >= 0.0 and (b > 0.0 or q < 0.0):
+                            t = 0.0 if q < 0.0 else b - math.sqrt(disc)
+                            d[a, i, s] = fmin(d[a, i, s], t)
+                for s in range(k):
+                    if d[a, i, s] < 0.0:
+                        d[a, i, s] = 0.0
+
+    @jit
+    def linear_readings(d, u, ir_range, noise, r):
+        """sensors.IrModel.readings of the linear model: r = the float32-rounded clip of
+        max(1 - d / range, 0) + noise (1 - that) u."""
+        A, n, k = d.shape
+        for a in range(A):
+            for i in range(n):
+                for s in range(k):
+                    x = 1.0 - d[a, i, s] / ir_range
+                    if x < 0.0:
+                        x = 0.0
+                    x = x + noise * (1.0 - x) * u[a, i, s]
+                    if x < 0.0:
+                        x = 0.0
+                    elif x > 1.0:
+                        x = 1.0
+                    r[a, i, s] = numba.float64(numba.float32(x))
+
+    return {'ray_cast': ray_cast, 'linear_readings': linear_readings}

@@ -1,0 +1,67 @@
+"""The compiled kernels (arena_sim.kernels) give the numpy code's numbers bit for bit: readings,
+poses and encoder speeds of crowded arenas (contacts, sensors inside other robots' rings),
+with posts, robots leaving and coming back, both IR models."""
+import numpy as np
+import pytest
+
+from arena_sim import kernels
+from arena_sim.world import Arenas, WorldConfig
+
+pytest.importorskip('numba', reason='numba is optional; without it there is no kernel to check')
+
+
+def bits(a):
+    return np.ascontiguousarray(a).view(np.int64)
+
+
+@pytest.mark.parametrize('ir_model,bumper', [('linear', 0.06), ('khepera3', 0.065)])
+def test_compiled_arenas_give_the_numpy_numbers(ir_model, bumper):
+    A, n, steps = 3, 8, 400
+    cfg = WorldConfig(n_robots=n, arena_size=1.0, ir_model=ir_model, bumper_radius=bumper)
+    plain = Arenas(cfg, [np.random.default_rng(s) for s in range(A)])
+    fast = Arenas(cfg, [np.random.default_rng(s) for s in range(A)], compiled=True)
+    assert fast.ir.kernels is not None and plain.ir.kernels is None
+    post = [(0.5, 0.5, 0.08)]
+    for w in (plain, fast):
+        w.set_obstacles(1, post, np.random.default_rng(3))
+    crng = np.random.default_rng(9)
+    inside = 0
+    for k in range(steps):
+        rp, rf = plain.ir_readings(), fast.ir_readings()
+        assert np.array_equal(bits(rp), bits(rf)), f'step {k}'
+        inside += int((rf >= 0.999).sum())
+        cmd = crng.uniform(-0.3, 0.3, (A, n, 2)) + 0.1
+        plain.step(cmd)
+        fast.step(cmd)
+        if k in (100, 250):                   # a robot leaves, later comes back
+            for w in (plain, fast):
+                w.set_active(2, 5, k == 250)
+        if k == 180:
+            for w in (plain, fast):
+                w.teleport_random(0, 1, np.random.default_rng(k))
+    assert np.array_equal(bits(plain.poses()), bits(fast.poses()))
+    assert np.array_equal(bits(plain.wheel_speeds()), bits(fast.wheel_speeds()))
+    assert inside > 0, 'the run never put a sensor against a robot, post or wall'
+
+
+def test_overlapping_robots_and_a_sensor_inside_a_ring_read_the_same():
+    """Poses that put sensors inside another robot's contact ring (q < 0: d = 0) and on the
+    walls' faces."""
+    cfg = WorldConfig(n_robots=4, ir_noise=0.0)
+    poses = np.array([[[1.0, 1.0, 0.0], [1.1, 1.0, np.pi], [1.0, 1.13, 1.0],
+                       [0.06, 2.94, 2.0]]])
+    plain = Arenas(cfg, [np.random.default_rng(0)], poses=poses)
+    fast = Arenas(cfg, [np.random.default_rng(0)], poses=poses, compiled=True)
+    rp, rf = plain.ir_readings(), fast.ir_readings()
+    assert np.array_equal(bits(rp), bits(rf))
+    assert rf[0, 0, 3] == 1.0 and rf[0, 1, 3] == 1.0       # forward sensors inside each other
+
+
+def test_numba_off_by_environment(monkeypatch):
+    monkeypatch.setattr(kernels, '_loaded', None)
+    monkeypatch.setenv('DPSO_NUMBA', '0')
+    w = Arenas(WorldConfig(n_robots=2), [np.random.default_rng(0)], compiled=True)
+    assert w.ir.kernels is None
+    monkeypatch.setattr(kernels, '_loaded', None)
+    monkeypatch.delenv('DPSO_NUMBA')
+    assert kernels.load() is not None
