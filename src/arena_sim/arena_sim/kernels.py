@@ -116,4 +116,64 @@ def _compile():
                         x = 1.0
                     r[a, i, s] = numba.float64(numba.float32(x))
 
-    return {'ray_cast': ray_cast, 'linear_readings': linear_readings}
+    @jit
+    def wheel_targets(cmd, slip, active, m, axle, hdt, eps, clipped, target, v, om, half, x):
+        """world.Arenas.step before the trigonometry: commands clipped to +-m (0 for the
+        inactive), slipped; the unicycle (v, om) of the slipped speeds, half the turn of the
+        step (hdt = dt / 2) and the sinc argument x (eps where 0)."""
+        A, n = active.shape
+        for a in range(A):
+            for i in range(n):
+                for w in range(2):
+                    c = cmd[a, i, w]
+                    if c < -m:
+                        c = -m
+                    if c > m:
+                        c = m
+                    if not active[a, i]:
+                        c = 0.0
+                    clipped[a, i, w] = c
+                    target[a, i, w] = c * (1.0 + slip[a, i, w])
+                t0 = target[a, i, 0]
+                t1 = target[a, i, 1]
+                v[a, i] = 0.5 * (t0 + t1)
+                o = (t1 - t0) / axle
+                om[a, i] = o
+                h = hdt * o
+                half[a, i] = h
+                y = math.pi * (h / math.pi)
+                x[a, i] = y if y != 0.0 else eps
+
+    @jit
+    def control_velocities(v, sin_x, x, cos_head, sin_head, om, ctl):
+        """The control bodies' (vx, vy, omega): the chord speed v sinc along the mid heading."""
+        A, n = v.shape
+        for a in range(A):
+            for i in range(n):
+                speed = v[a, i] * (sin_x[a, i] / x[a, i])
+                ctl[a, i, 0] = speed * cos_head[a, i]
+                ctl[a, i, 1] = speed * sin_head[a, i]
+                ctl[a, i, 2] = om[a, i]
+
+    @jit
+    def encoders(st, cos_th, sin_th, clipped, target, active, half_axle, pose, wheels):
+        """After the physics: poses from the state (angle, x, y, vx, vy, omega) and what the
+        encoders count, cmd + (rim speed - target); 0 for the inactive."""
+        A, n = active.shape
+        for a in range(A):
+            for i in range(n):
+                pose[a, i, 0] = st[a, i, 1]
+                pose[a, i, 1] = st[a, i, 2]
+                pose[a, i, 2] = st[a, i, 0]
+                fwd = st[a, i, 3] * cos_th[a, i] + st[a, i, 4] * sin_th[a, i]
+                turn = half_axle * st[a, i, 5]
+                if active[a, i]:
+                    wheels[a, i, 0] = (clipped[a, i, 0] - target[a, i, 0]) + (fwd - turn)
+                    wheels[a, i, 1] = (clipped[a, i, 1] - target[a, i, 1]) + (fwd + turn)
+                else:
+                    wheels[a, i, 0] = 0.0
+                    wheels[a, i, 1] = 0.0
+
+    return {'ray_cast': ray_cast, 'linear_readings': linear_readings,
+            'wheel_targets': wheel_targets, 'control_velocities': control_velocities,
+            'encoders': encoders}

@@ -299,7 +299,10 @@ class Arenas:
         self.step_count = 0
         self.ir = IrModel(n, c.body_radius, c.arena_size, c.ir_range, c.ir_noise,
                           c.ir_headings_deg, c.ir_model, c.bumper_radius)
-        self.ir.use_kernels(compiled)
+        self._kernels = self.ir.kernels if self.ir.use_kernels(compiled) else None
+        An = (A, n)
+        self._buf = (np.zeros(An + (2,)), np.zeros(An + (2,)), np.zeros(An), np.zeros(An),
+                     np.zeros(An), np.zeros(An), np.zeros(An + (3,)))   # _targets_compiled's
         streams = [r.spawn(2) for r in self.rngs]
         self._ir_rngs = [s[0] for s in streams]
         self._slip_rngs = [s[1] for s in streams]
@@ -365,21 +368,25 @@ class Arenas:
             s = c.slip_noise
             for a, g in enumerate(self._slip_rngs):
                 self._slip_draws[a] = g.uniform(-s, s, size=(DRAW_BLOCK, self.n, 2))
-        m = c.max_wheel_speed     # np.minimum/np.maximum: np.clip's value, less overhead
-        clipped = np.minimum(np.maximum(cmd, -m), m)
-        clipped[~self._active] = 0.0
-        target = clipped * (1.0 + self._slip_draws[:, j])
-        v = 0.5 * (target[..., 0] + target[..., 1])
-        om = (target[..., 1] - target[..., 0]) / c.axle_length
-        half = 0.5 * c.control_dt * om
-        x = math.pi * (half / math.pi)      # sinc(half / pi) as np.sinc computes it
-        x = np.where(x, x, _EPS)
-        speed = v * (np.sin(x) / x)               # chord speed of the arc
-        head = self._pose[..., 2] + half
-        ctl = np.empty((self.A, self.n, 3))
-        np.multiply(speed, np.cos(head), out=ctl[..., 0])
-        np.multiply(speed, np.sin(head), out=ctl[..., 1])
-        ctl[..., 2] = om
+        slip = self._slip_draws[:, j]
+        if self._kernels is not None:
+            clipped, target, ctl = self._targets_compiled(cmd, slip)
+        else:
+            m = c.max_wheel_speed     # np.minimum/np.maximum: np.clip's value, less overhead
+            clipped = np.minimum(np.maximum(cmd, -m), m)
+            clipped[~self._active] = 0.0
+            target = clipped * (1.0 + slip)
+            v = 0.5 * (target[..., 0] + target[..., 1])
+            om = (target[..., 1] - target[..., 0]) / c.axle_length
+            half = 0.5 * c.control_dt * om
+            x = math.pi * (half / math.pi)      # sinc(half / pi) as np.sinc computes it
+            x = np.where(x, x, _EPS)
+            speed = v * (np.sin(x) / x)               # chord speed of the arc
+            head = self._pose[..., 2] + half
+            ctl = np.empty((self.A, self.n, 3))
+            np.multiply(speed, np.cos(head), out=ctl[..., 0])
+            np.multiply(speed, np.sin(head), out=ctl[..., 1])
+            ctl[..., 2] = om
         st, sub, h = self._state, c.substeps, self._h
         if self._shared is not None:           # one numpy pass for all arenas, then pymunk
             S, G = self._shared
@@ -396,17 +403,32 @@ class Arenas:
         else:
             for a, arena in enumerate(self.arenas):
                 arena.drive(ctl[a], sub, h, st[a])
-        self._pose[..., 0] = st[..., 1]
-        self._pose[..., 1] = st[..., 2]
-        self._pose[..., 2] = th = st[..., 0]
-        fwd = st[..., 3] * np.cos(th) + st[..., 4] * np.sin(th)
-        turn = (0.5 * c.axle_length) * st[..., 5]
-        wheels = clipped - target
-        wheels[..., 0] += fwd - turn
-        wheels[..., 1] += fwd + turn
-        wheels[~self._active] = 0.0
+        if self._kernels is not None:
+            th = st[..., 0]
+            wheels = np.empty((self.A, self.n, 2))
+            self._kernels['encoders'](st, np.cos(th), np.sin(th), clipped, target, self._active,
+                                      0.5 * c.axle_length, self._pose, wheels)
+        else:
+            self._pose[..., 0] = st[..., 1]
+            self._pose[..., 1] = st[..., 2]
+            self._pose[..., 2] = th = st[..., 0]
+            fwd = st[..., 3] * np.cos(th) + st[..., 4] * np.sin(th)
+            turn = (0.5 * c.axle_length) * st[..., 5]
+            wheels = clipped - target
+            wheels[..., 0] += fwd - turn
+            wheels[..., 1] += fwd + turn
+            wheels[~self._active] = 0.0
         self._wheels = wheels
         self.step_count += 1
+
+    def _targets_compiled(self, cmd, slip):
+        """The numpy branch of step before the physics, by the kernels (the same numbers)."""
+        c, k, (clipped, target, v, om, half, x, ctl) = self.cfg, self._kernels, self._buf
+        k['wheel_targets'](cmd, slip, self._active, c.max_wheel_speed, c.axle_length,
+                           0.5 * c.control_dt, _EPS, clipped, target, v, om, half, x)
+        head = self._pose[..., 2] + half
+        k['control_velocities'](v, np.sin(x), x, np.cos(head), np.sin(head), om, ctl)
+        return clipped, target, ctl
 
     def _bind(self):
         """Where every arena has all its robots in the space in the same body order, bind

@@ -22,6 +22,8 @@ def world_rate(arenas=32, n=10, seconds=3.0):
     w = Arenas(WorldConfig(n_robots=n), [np.random.default_rng(i) for i in range(arenas)],
                compiled=True)
     cmds = np.random.default_rng(1).uniform(-0.25, 0.25, size=(64, arenas, n, 2)) + 0.1
+    w.step(cmds[0])                 # warm: the kernels load on the first reading
+    w.ir_readings()
     steps, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         for k in range(64):
