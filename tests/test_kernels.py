@@ -65,3 +65,30 @@ def test_numba_off_by_environment(monkeypatch):
     monkeypatch.setattr(kernels, '_loaded', None)
     monkeypatch.delenv('DPSO_NUMBA')
     assert kernels.load() is not None
+
+
+def _numbers(out):
+    if isinstance(out, dict):
+        return {k: _numbers(v) for k, v in out.items() if 'wall' not in k}
+    if isinstance(out, list):
+        return [_numbers(v) for v in out]
+    return out
+
+
+@pytest.mark.parametrize('extra', [dict(neighborhood='model_b', radius=0.8),
+                                   dict(neighborhood='model_a', ir_model='khepera3',
+                                        bumper_radius=0.065, shuffle='random_walk',
+                                        occlusion=True)])
+def test_engine_runs_compiled_or_not_give_the_same_results(monkeypatch, extra):
+    """A learning run with its end protocol, two seeds batched: every number of the results
+    (history, evaluations, selection, final tests) is the same with the kernels as without."""
+    from dpso_experiments.engine import RunConfig, run_batch
+    cfgs = [RunConfig(seed=s, iterations=2, eval_seconds=3.0, final_select_repeats=1,
+                      final_test_repeats=2, **extra) for s in (1, 2)]
+    out = {}
+    for flag in ('0', '1'):
+        monkeypatch.setenv('DPSO_NUMBA', flag)
+        monkeypatch.setattr(kernels, '_loaded', None)
+        out[flag] = _numbers(run_batch(cfgs))
+    assert kernels._loaded                   # the second pass did run compiled
+    assert out['0'] == out['1']

@@ -15,6 +15,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
+from arena_sim import kernels
 from dpso_common import seeds
 
 from .bench_engine import world_rate
@@ -66,7 +67,9 @@ def main(argv=None):
     tasks = [(c, n_of[c], a.iterations, a.test_repeats) for c in conds]
     tasks.sort(key=lambda t: -t[1] * (10 // run_config(t[0], 0, PAPER).robots))
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=a.jobs) as ex:
+    # the kernels load once per worker (kernels.worth): the slices run as the campaign's
+    # batches do, not as short runs that would not pay for loading them
+    with ProcessPoolExecutor(max_workers=a.jobs, initializer=kernels.load) as ex:
         cost = dict(ex.map(_slice, tasks))
     wall = time.perf_counter() - t0
     total = 0.0
