@@ -180,6 +180,7 @@ def test_malformed_poses_do_not_kill_the_node(processes, feeder_factory, tmp_pat
     f = feeder_factory(2)
     f.wait_connected()
     good = [(1.0, 1.0, 0.0), (2.0, 1.0, 0.0)]
+    f.warm_up(good)         # else a robot the node sees late loses the first of the count
     m = f.TruePoses()
     m.ids, m.x, m.y, m.theta, m.active = [0, 1], [1.0], [1.0, 2.0], [0.0, 0.0], [True, True]
     f.pub.publish(m)                                   # mismatched lengths
