@@ -223,17 +223,12 @@ class _Arena:
     def drive(self, ctl_vel, substeps, h, state):
         """Control bodies at ctl_vel (n, 3: vx, vy, omega), advance substeps x h, then write
         the active robots' (angle, x, y, vx, vy, omega) into state (n, 6)."""
-        a, ptr = self.set_arr, self.ptr
+        a = self.set_arr
         if self.all_active:
             a[self.ctl_sel] = ctl_vel
         else:
             a[self.ctl_sel] = ctl_vel[self.ids]
-        self._set_fa.num = 0                   # the setter reads the records from the start
-        _each(ptr, _SET_FN, self._set)
-        for _ in range(substeps):
-            _step(ptr, h)
-        self._get_fa.num = 0
-        _each(ptr, _GET_FN, self._get)
+        self.advance(substeps, h)
         if self.all_active:
             g = self.got_rob
             state[:] = g
@@ -241,6 +236,17 @@ class _Arena:
             g = self.got[self.rob_sel]
             state[self.ids] = g
         a[self.rob_sel] = g[:, 3:6]            # robots' velocities go back unchanged next step
+
+    def advance(self, substeps, h):
+        """Write set_arr's velocities into the space, step it substeps x h, read the bodies
+        back into got."""
+        ptr = self.ptr
+        self._set_fa.num = 0                   # the setter reads the records from the start
+        _each(ptr, _SET_FN, self._set)
+        for _ in range(substeps):
+            _step(ptr, h)
+        self._get_fa.num = 0
+        _each(ptr, _GET_FN, self._get)
 
     def set_pose(self, i, x, y, theta):
         body = self.parts[i][0]
@@ -391,13 +397,8 @@ class Arenas:
         if self._shared is not None:           # one numpy pass for all arenas, then pymunk
             S, G = self._shared
             S[:, 1::2] = ctl
-            for ptr, set_fa, set_d, get_fa, get_d in self._calls:
-                set_fa.num = 0
-                _each(ptr, _SET_FN, set_d)
-                for _ in range(sub):
-                    _step(ptr, h)
-                get_fa.num = 0
-                _each(ptr, _GET_FN, get_d)
+            for arena in self.arenas:
+                arena.advance(sub, h)
             st[:] = G
             S[:, 0:-1:2] = G[..., 3:6]
         else:
@@ -437,8 +438,6 @@ class Arenas:
         ar = self.arenas
         self._shared = None
         if not all(x.uniform for x in ar):
-            for x in ar:                       # own arrays again
-                x.bind(x.set_arr.copy(), np.zeros_like(x._got_flat))
             return
         rows = len(ar[0].set_arr)
         S = np.zeros((self.A, rows, 3))
@@ -447,7 +446,6 @@ class Arenas:
             x.bind(S[a], flat[a])
         G = flat[:, :rows * 6].reshape(self.A, rows, 6)[:, 0:-1:2]    # robots (A, n, 6)
         self._shared = (S, G)
-        self._calls = [(x.ptr, x._set_fa, x._set, x._get_fa, x._get) for x in ar]
 
     # ------------------------------------------------------------------ placement
     def set_pose(self, a: int, i: int, x: float, y: float, theta: float) -> None:
