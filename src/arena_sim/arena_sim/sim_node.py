@@ -50,7 +50,7 @@ import time
 
 import numpy as np
 import rclpy
-from dpso_common import diagnostics, qos, seeds
+from dpso_common import cdr, diagnostics, qos, seeds
 from dpso_common.background import BackgroundWriter
 from dpso_common.diff_drive import twist_to_wheels, wheel_to_joint_velocity
 from dpso_common.params import declare
@@ -159,13 +159,10 @@ class ArenaSim(Node):
                 IrProximity, f'robot_{i}/ir_proximity', qos_profile_sensor_data))
             self.js_pubs.append(self.create_publisher(
                 JointState, f'robot_{i}/joint_states', qos_profile_sensor_data))
-            if self.tap is None:
-                self.create_subscription(TwistStamped, f'robot_{i}/cmd_vel',
-                                         lambda m, i=i: self.on_cmd(i, m), RELIABLE_10)
-            else:       # the bytes for the tap and the message from one deserialisation
-                self.create_subscription(TwistStamped, f'robot_{i}/cmd_vel',
-                                         lambda d, i=i: self.on_cmd_bytes(i, d), RELIABLE_10,
-                                         raw=True)
+            # the bytes: read with struct (dpso_common.cdr), the tap stores them as they came
+            self.create_subscription(TwistStamped, f'robot_{i}/cmd_vel',
+                                     lambda d, i=i: self.on_cmd_bytes(i, d), RELIABLE_10,
+                                     raw=True)
         self.recorder_matched, self.recorder_since = set(), None
         if self.wait_for_recorder:
             self.create_subscription(String, '/dpso_recorder/matched', self.on_recorder_matched,
@@ -193,8 +190,11 @@ class ArenaSim(Node):
             self.js_msgs[i].header.frame_id = f'robot_{i}/base_link'
             self.js_msgs[i].name = list(WHEEL_JOINTS)
             self.js_msgs[i].velocity = [0.0, 0.0]
-        if self.tap is not None:    # each step's bytes patched into a template (cdr_patch.py)
-            self.ir_patch = [Patcher(m, [('proximity', 'f')]) for m in self.ir_msgs]
+        # the readings go out as bytes patched into a template (cdr_patch.py): no message to
+        # convert each step; the tap stores the same bytes
+        self.ir_patch = [Patcher(m, [('proximity', 'f')]) for m in self.ir_msgs]
+        self.ir_prox = [bytes(36)] * n             # the latest readings, float32 bytes
+        if self.tap is not None:
             self.js_patch = [Patcher(m, [('velocity', 'd')]) for m in self.js_msgs]
 
         self.log_wall, self.log_step = time.monotonic(), 0
@@ -268,13 +268,11 @@ class ArenaSim(Node):
                 if tap is not None:          # the encoders' record, listened to or not
                     tap.write(self.tap_js[i], time.time_ns(), self.js_patch[i].patch(
                         stamp.sec, stamp.nanosec, joint[i].tobytes()))
-            ir = self.ir_msgs[i]
-            ir.header.stamp = stamp
-            ir.proximity = array.array('f', prox[i].tobytes())
-            self.ir_pubs[i].publish(ir)
+            self.ir_prox[i] = p = prox[i].tobytes()
+            data = self.ir_patch[i].patch(stamp.sec, stamp.nanosec, p)
+            self.ir_pubs[i].publish(data)
             if tap is not None:
-                tap.write(self.tap_ir[i], time.time_ns(), self.ir_patch[i].patch(
-                    stamp.sec, stamp.nanosec, prox[i].tobytes()))
+                tap.write(self.tap_ir[i], time.time_ns(), data)
 
     def refresh_listeners(self):
         self.js_listened = [p.get_subscription_count() > 0 for p in self.js_pubs]
@@ -283,10 +281,10 @@ class ArenaSim(Node):
         stamp = self.stamp
         tap = self.tap
         for i in (range(self.n) if which is None else which):
-            self.ir_msgs[i].header.stamp = stamp
-            self.ir_pubs[i].publish(self.ir_msgs[i])
+            data = self.ir_patch[i].patch(stamp.sec, stamp.nanosec, self.ir_prox[i])
+            self.ir_pubs[i].publish(data)
             if tap is not None:
-                tap.write(self.tap_ir[i], time.time_ns(), serialize_message(self.ir_msgs[i]))
+                tap.write(self.tap_ir[i], time.time_ns(), data)
         c = Clock(clock=stamp)
         self.clock_pub.publish(c)
         if tap is not None:
@@ -322,18 +320,25 @@ class ArenaSim(Node):
             self.advance()
 
     def on_cmd_bytes(self, i, data):
-        """With a tap: every command received, as a recorder hears it, then on_cmd."""
-        self.tap.write(self.tap_cmd[i], time.time_ns(), data)
+        """Every command received (to the tap as a recorder hears it), read, then on_cmd."""
+        if self.tap is not None:
+            self.tap.write(self.tap_cmd[i], time.time_ns(), data)
         try:
-            msg = deserialize_message(data, TwistStamped)
+            try:
+                sec, nanosec, lin, ang = cdr.read_twist_stamped(data)
+            except cdr.Unsupported:                # another encapsulation: rclpy reads it
+                m = deserialize_message(data, TwistStamped)
+                sec, nanosec = m.header.stamp.sec, m.header.stamp.nanosec
+                lin, ang = m.twist.linear.x, m.twist.angular.z
         except Exception:  # noqa: BLE001 - bytes that are no TwistStamped: count, go on
             self.invalid_commands += 1
             self.rejections.count('malformed_cmd_vel')
             return
-        self.on_cmd(i, msg)
+        self.on_cmd(i, sec * 1_000_000_000 + nanosec, lin, ang)
 
-    def on_cmd(self, i, msg: TwistStamped):
-        v = (msg.twist.linear.x, msg.twist.angular.z)
+    def on_cmd(self, i, stamp_ns, lin, ang):
+        """Robot i's command: stamp [ns], linear [m/s] and angular [rad/s] speed."""
+        v = (lin, ang)
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
             self.invalid_commands += 1
             self.rejections.count('non_finite_cmd_vel')
@@ -346,10 +351,10 @@ class ArenaSim(Node):
             if self.lock.realtime_command(i, now):
                 self.get_logger().info(f'robot_{i} commands again')
             if not self.lock.started:       # who answered step 0
-                self.lock.command(i, time_to_ns(msg.header.stamp), now)
+                self.lock.command(i, stamp_ns, now)
                 self.maybe_start()
             return
-        verdict, came_back = self.lock.command(i, time_to_ns(msg.header.stamp), now)
+        verdict, came_back = self.lock.command(i, stamp_ns, now)
         if verdict == FUTURE:
             self.invalid_commands += 1
             self.rejections.count('future_cmd_vel')
