@@ -1,12 +1,14 @@
 """Every node ends cleanly on Ctrl-C and on SIGTERM (what scripts/run and `ros2 launch`
 send): exit code 0, no traceback (no KeyboardInterrupt in destroy_node, no callback publishing
 on an invalidated context), while the lockstep is running and messages flow."""
+import pstats
 import signal
 import subprocess
 import sys
 import time
 
 import pytest
+from arena_sim import pose_file
 
 BAD = ('Traceback', 'KeyboardInterrupt', 'context is invalid', 'Exception in',
        'terminate called', 'Fatal Python error')
@@ -41,3 +43,38 @@ def test_every_node_stops_cleanly_mid_run(processes, tmp_path, sig):
         out, _ = p.communicate(timeout=30)
         assert p.returncode == 0, out
         assert not [b for b in BAD if b in out], out
+
+
+def test_profiled_nodes_write_their_profiles_on_stop(processes, tmp_path):
+    """DPSO_PROFILE=DIR (scripts/bench run --profile): a node stopped by Ctrl-C leaves a
+    pstats file and its text top in DIR, named by namespace and node, that hold its callbacks."""
+    prof = tmp_path / 'prof'
+    env = dict(processes.env, DPSO_PROFILE=str(prof))
+    sim = processes.start([sys.executable, '-m', 'arena_sim.sim_node', '--ros-args', '-p',
+                           'robots:=1', '-p', f'pose_log:={tmp_path}/p.f64'], env=env,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    robot = processes.start([sys.executable, '-m', 'dpso_robot.robot_node', '--ros-args',
+                             '-p', 'robot_id:=0', '-p', 'robots:=1', '-p', 'particles:=1',
+                             '-p', 'use_sim_time:=true', '-p', f'state_dir:={tmp_path}',
+                             '-r', '__ns:=/robot_0'], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    pose, deadline = tmp_path / 'p.f64', time.monotonic() + 60
+    while time.monotonic() < deadline and (not pose.exists() or pose.stat().st_size < 20000):
+        assert sim.poll() is None and robot.poll() is None
+        time.sleep(0.2)
+    assert pose.exists() and pose.stat().st_size >= 20000, 'the lockstep never ran'
+    for p in (sim, robot):
+        processes.kill(p, signal.SIGINT)
+    for p in (sim, robot):
+        out, _ = p.communicate(timeout=30)
+        assert p.returncode == 0, out
+    steps = sum(len(t) for t, _, _ in pose_file.read(pose))     # steps the world took
+    calls = {}
+    for name in ('arena_sim', 'robot_0.dpso_robot'):
+        assert (prof / f'{name}.txt').read_text().count('\n') > 30
+        stats = pstats.Stats(str(prof / f'{name}.prof')).stats
+        calls[name] = {func: v[1] for (_, _, func), v in stats.items()}
+    # every step the simulator published once and the robot answered once (a few steps at
+    # the start and the end aside)
+    assert calls['arena_sim']['publish_step'] >= 0.9 * steps
+    assert calls['robot_0.dpso_robot']['on_ir'] >= 0.9 * steps

@@ -74,8 +74,10 @@ class Lockstep:
 
     def may_step(self, active):
         """Started, someone active and live to drive the world, and nobody still owed."""
-        return self.started and bool(np.any(active & self.live)) and \
-            not np.any(self.waiting_for(active))
+        if not self.started:        # (array methods: np.any's wrapper costs more than the test)
+            return False
+        driving = active & self.live
+        return bool(driving.any()) and not (driving & ~self.answered).any()
 
     def stepped(self, stamp_ns, now):
         """The world took a step; its readings (stamped stamp_ns) went out at `now`."""

@@ -9,10 +9,18 @@ The EventsExecutor of this rclpy (experimental in Jazzy) is several times faster
 blocking spin() / spin_once() without a timeout never dispatch anything and ignore Ctrl-C; every
 executor is therefore spun with spin_once and a timeout, which blocks in the middleware until
 work arrives (no busy loop) and returns at least every POLL s so that the flag is seen.
-DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor."""
+DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor.
+
+DPSO_PROFILE=DIR: the node's spin runs under cProfile (timed by the process's CPU time, so that
+waiting for messages counts nothing and the middleware's threads count), and on exit the node writes
+DIR/<namespace.name>.prof (pstats) and .txt (the top 30 functions by own time); scripts/bench
+run --profile DIR uses it to show where a robot's and the simulator's time goes."""
+import cProfile
 import gc
 import os
+import pstats
 import signal
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -74,7 +82,11 @@ def run_node(make_node, args=None, on_exit=None):
     try:
         node = make_node()
         gc.freeze()     # what exists now lives as long as the node: no collector scans of it
-        spin(node, stop=lambda: stop.requested)
+        profile_dir = os.environ.get('DPSO_PROFILE')
+        if profile_dir:
+            profiled(node, profile_dir, lambda: spin(node, stop=lambda: stop.requested))
+        else:
+            spin(node, stop=lambda: stop.requested)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -83,3 +95,17 @@ def run_node(make_node, args=None, on_exit=None):
                 on_exit(node)
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def profiled(node, directory, work, top=30):
+    """work() under cProfile; its stats to directory/<namespace.name>.prof and .txt."""
+    prof = cProfile.Profile(time.process_time)    # CPU of all its threads, not wall time
+    try:
+        prof.runcall(work)
+    finally:
+        name = node.get_fully_qualified_name().strip('/').replace('/', '.')
+        os.makedirs(directory, exist_ok=True)
+        path = os.path.join(directory, name)
+        prof.dump_stats(path + '.prof')
+        with open(path + '.txt', 'w') as f:
+            pstats.Stats(prof, stream=f).sort_stats('tottime').print_stats(top)

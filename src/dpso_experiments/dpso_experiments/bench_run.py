@@ -6,10 +6,16 @@ control step in the learning phase (where the time goes), the start-up time, and
 `run_realtime_factor: X x` (summary.json's learning_realtime_factor).
 
     python -m dpso_experiments.bench_run [--robots 10] [--iterations 3] [--eval-seconds 10]
+                                         [--profile DIR]
+
+--profile DIR runs every node under cProfile (DPSO_PROFILE, dpso_common.spin), prints the top
+of the simulator's and robot_0's profiles and leaves all of them in DIR; profiling slows the
+run, so its figure is not the run's speed.
 """
 import argparse
 import json
 import os
+import pstats
 import shutil
 import subprocess
 import sys
@@ -40,7 +46,10 @@ def learning_run(args, out):
            '--skip-final', '--seed', str(args.seed), '--out', out]
     t0 = time.monotonic()
     samples = []                                # (monotonic s, _sample())
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = dict(os.environ)
+    if args.profile:
+        env['DPSO_PROFILE'] = os.path.abspath(args.profile)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     pids_path = os.path.join(out, 'pids.json')
     while proc.poll() is None:
         samples.append((time.monotonic(), _sample(pids_path, proc.pid)))
@@ -70,6 +79,20 @@ def learning_run(args, out):
     return s, cpu
 
 
+def print_top(path, summary, top=12):
+    """The functions of one node's profile that take the most own time, per control step."""
+    if not os.path.exists(path):
+        return print(f'{path}: no profile (the node did not stop cleanly)')
+    steps = max(1, round(summary['sim_seconds'] / CONTROL_DT))
+    st = pstats.Stats(path)
+    rows = sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:top]
+    print(f'{os.path.basename(path)}: {st.total_tt / steps * 1e3:.2f} ms of CPU per step in '
+          'all (start-up and the final files included); own CPU time per step:')
+    for (file, line, func), (_cc, calls, tt, _ct, _callers) in rows:
+        where = f'{os.path.basename(file)}:{line}' if line else file
+        print(f'  {tt / steps * 1e6:8.1f} us  {calls / steps:6.2f} calls  {func} ({where})')
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--robots', type=int, default=10)
@@ -79,6 +102,8 @@ def main(argv=None):
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--echo-seconds', type=float, default=10.0,
                     help='wall s of the echo bench run first')
+    ap.add_argument('--profile', metavar='DIR',
+                    help='profile every node (cProfile) into DIR and print the top of two')
     a = ap.parse_args(argv)
     echo = bench_ros.run(a.echo_seconds, a.robots)
     tmp = tempfile.mkdtemp(prefix='bench_run_')
@@ -96,6 +121,11 @@ def main(argv=None):
         + f', total {1e3 * sum(cpu.values()):.2f} ms')
     print(f"echo: cpu_per_step simulator {1e3 * echo['sim_cpu_per_step']:.2f} ms, each echo "
           f"robot {1e3 * echo['robot_cpu_per_step']:.2f} ms")
+    if a.profile:
+        for name in ('arena_sim', 'robot_0.dpso_robot'):
+            print_top(os.path.join(a.profile, name + '.prof'), s)
+        print(f'profiles of every node in {a.profile} (cProfile slows the run: the figures '
+              'below are not its speed)')
     print(f"startup_seconds: {s['startup_seconds']:.2f} s")
     print(f"echo_realtime_factor: {echo['rtf']:.1f} x")
     print(f"run_realtime_factor: {s['learning_realtime_factor']:.1f} x")
