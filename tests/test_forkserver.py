@@ -64,3 +64,30 @@ def test_a_forked_child_is_a_process_of_its_own(tmp_path, ros_env):
     log = (logs / 'seven.log').read_text()
     assert "argv ['7']" in log and 'to stderr' in log       # its own stdout and stderr
     assert 'forkserver' not in log
+
+
+WARM = '''
+import sys, time
+import rclpy
+from dpso_interfaces.msg import IrProximity
+from dpso_robot import robot_node                      # what the server imports for a robot
+from dpso_experiments import forkserver
+before = IrProximity.__class__._TYPE_SUPPORT is None
+t = time.process_time()
+ready = forkserver.warm()
+print(before, ready, IrProximity.__class__._TYPE_SUPPORT is not None,
+      'numpy.random' in sys.modules, rclpy.ok(), time.process_time() - t)
+'''
+
+
+def test_the_server_loads_the_nodes_type_support_before_it_forks(ros_env):
+    """warm(): every message class the nodes import has its C type support loaded once, in the
+    server (so no child loads it, nor the rosidl parser with it), and nothing of ROS runs there
+    (no context: a DDS thread would not survive the fork)."""
+    out = subprocess.run([sys.executable, '-c', WARM], env=ros_env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    before, ready, loaded, rng, ok, _cpu = out.stdout.split()
+    assert before == 'True' and loaded == 'True'
+    assert int(ready) >= 10          # IrProximity, TwistStamped, ParticleBest, ... and rclpy's
+    assert rng == 'True' and ok == 'False'

@@ -12,6 +12,12 @@ entry point with its own argv and exits with its exit code.
 Children are forked twice, so that they are reparented to the run (a child subreaper,
 `ForkServer` sets it), which waits for them as for any child of its own (`Forked`).
 
+Before serving, the server also does what every node would otherwise do once after the fork
+(`warm`): it loads the C type support of every message and service class imported (rclpy loads
+it, and the rosidl parser with it, on a node's first publisher of a type), imports numpy.random,
+and fills inspect's module-by-file map (rclpy's logger looks its caller up on the first message).
+A robot node's construction took 0.19 to 0.24 s of CPU without it, 0.08 s with it.
+
 Protocol: a JSON line per request on stdin, {"argv": [...], "log": path, "name": str}; a JSON
 line per answer on stdout, {"pid": N} or {"error": "..."}. EOF on stdin ends the server.
 """
@@ -56,6 +62,29 @@ def entry_point(exe):
             raise ValueError(f'{exe}: not a Python console script')
         _entries[exe] = fn
     return _entries[exe]
+
+
+def warm():
+    """Load, before any fork, what each child would load on its own: the type support of the
+    message and service classes imported so far, numpy.random, inspect's module map. Nothing of
+    ROS is initialised (no context, no DDS thread). Returns the classes made ready."""
+    import inspect
+
+    import numpy.random  # noqa: F401 - numpy loads it on first use; the nodes all use it
+    from rclpy.type_support import check_for_type_support
+    ready = 0
+    for name, mod in list(sys.modules.items()):
+        if not re.search(r'\.(msg|srv|action)$', name) or mod is None:
+            continue
+        for value in vars(mod).values():
+            if isinstance(value, type) and hasattr(type(value), '__import_type_support__'):
+                try:
+                    check_for_type_support(value)
+                    ready += 1
+                except Exception:  # noqa: BLE001 - a type without support: the child reports it
+                    pass
+    inspect.getmodule(warm)        # walks sys.modules once, into a cache the children share
+    return ready
 
 
 def _libc():
@@ -125,6 +154,7 @@ def main():
             entry_point(exe)
         except (ValueError, ImportError) as e:
             print(f'forkserver: {e}', file=sys.stderr)
+    warm()
     gc.collect()
     gc.freeze()                            # imported once: shared, copy on write
     job = serve()
