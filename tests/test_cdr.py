@@ -49,3 +49,47 @@ def test_malformed_and_unsupported_bytes_are_refused():
         cdr.read_twist_stamped(bytes(huge))
     with pytest.raises(cdr.Unsupported):
         cdr.read_twist_stamped(b'\x00\x07\x00\x00' + data[4:])     # XCDR2
+
+
+@pytest.mark.parametrize('length', range(0, 20))
+def test_writes_what_rclpy_reads_back(length):
+    rng = np.random.default_rng(100 + length)
+    frame = 'abcdefghijklmnopqrstuvwxyz'[:length]
+    m = TwistStamped()
+    m.header.stamp.sec = int(rng.integers(-2**31, 2**31))
+    m.header.stamp.nanosec = int(rng.integers(0, 10**9))
+    m.header.frame_id = frame
+    m.twist.linear.x, m.twist.angular.z = (float(v) for v in rng.normal(size=2))
+    data = cdr.TwistStampedWriter(frame)(m.header.stamp.sec, m.header.stamp.nanosec,
+                                         m.twist.linear.x, m.twist.angular.z)
+    ref = rclpy_serialization.serialize_message(m)
+    assert len(data) == len(ref)        # the same layout (rclpy leaves its padding unwritten)
+    back = rclpy_serialization.deserialize_message(data, TwistStamped)
+    assert back == m
+
+
+def ir_message(rng, frame):
+    from dpso_interfaces.msg import IrProximity
+    m = IrProximity()
+    m.header.stamp.sec = int(rng.integers(-2**31, 2**31))
+    m.header.stamp.nanosec = int(rng.integers(0, 10**9))
+    m.header.frame_id = frame
+    m.range_max = float(rng.uniform(0, 1))
+    m.proximity = rng.normal(size=9).astype(np.float32)
+    return m
+
+
+@pytest.mark.parametrize('length', range(0, 12))
+def test_reads_an_ir_reading_as_rclpy_reads_it(length):
+    from dpso_interfaces.msg import IrProximity
+    rng = np.random.default_rng(200 + length)
+    m = ir_message(rng, 'robot_12/base_link'[:length])
+    data = rclpy_serialization.serialize_message(m)
+    back = rclpy_serialization.deserialize_message(data, IrProximity)
+    sec, nanosec, prox = cdr.read_ir_proximity(data)
+    assert (sec, nanosec) == (back.header.stamp.sec, back.header.stamp.nanosec)
+    assert np.array(prox, dtype=float).tobytes() == np.array(back.proximity, dtype=float).tobytes()
+    with pytest.raises(ValueError):
+        cdr.read_ir_proximity(data[:-1])
+    with pytest.raises(cdr.Unsupported):
+        cdr.read_ir_proximity(b'\x00\x07\x00\x00' + data[4:])

@@ -8,20 +8,24 @@ driver's topics (ir_proximity, cmd_vel and, for Models A and B, relative_positio
 swarm channel, so the simulator and real Khepera III drivers are interchangeable
 (docs/DRIVER.md). It subscribes to nothing it does not use: the score comes from the commanded
 speeds, so wheel encoders (joint_states) are for odometry and bags, not for this node.
+The step's two messages travel as bytes (dpso_common.cdr): the reading is read from its CDR
+bytes and the command written into a template, not built as Python messages.
 """
 import os
 import time
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, ParticleBest,
                                  RelativePositions)
 from dpso_interfaces.srv import RandomizePose
 
-from dpso_common import diagnostics, diff_drive, qos, seeds
+from dpso_common import cdr, diagnostics, diff_drive, qos, seeds
 from dpso_common.background import BackgroundWriter, CsvLog
 from dpso_common.config import ConfigError
 from dpso_common.params import declare
@@ -101,18 +105,20 @@ class RobotNode(Node):
         ns = self.get_namespace().rstrip('/')
         self.frame = (ns.lstrip('/') or f'robot_{self.rid}') + '/base_link'
         self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', 10)
+        self.cmd_bytes = cdr.TwistStampedWriter(self.frame)
         self.status_pub = self.create_publisher(LearningStatus, 'learning_status', qos.STATUS)
         self.best_pub = self.create_publisher(ParticleBest, '/swarm/particle_best', qos.SWARM)
         self.eval_pub = self.create_publisher(EvaluationRecord, '/swarm/evaluations', qos.EVALUATIONS)
         self.create_subscription(ParticleBest, '/swarm/particle_best', self.on_best,
                                  qos.SWARM_SUB)
-        self.create_subscription(IrProximity, 'ir_proximity', self.on_ir, qos.SENSOR_SUB)
+        self.create_subscription(IrProximity, 'ir_proximity', self.on_ir_bytes, qos.SENSOR_SUB,
+                                 raw=True)
         if p['neighborhood'] in ('model_a', 'model_b'):     # lbest never uses ranges
             self.create_subscription(RelativePositions, 'relative_positions', self.on_relpos,
                                      qos.SENSOR_SUB)
         self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose')
         self.relpos = RangeBuffer(RELPOS_KEPT, float(p['relpos_max_age']))
-        self._deferred = None            # (msg, stamp, wall time) of a reading held back
+        self._deferred = None            # (reading, wall time) of a reading held back
         self.lockstep_timeouts = 0
         if float(p['lockstep_wait']) > 0:
             self.create_timer(0.1, self._check_wait,     # lockstep_wait is seconds: 0.1 s will do
@@ -268,8 +274,8 @@ class RobotNode(Node):
         """Go on with a held-back reading once what it waits for is there (or on timeout)."""
         if self._deferred is None:
             return
-        msg, stamp, _ = self._deferred
-        if not force and self._must_wait(stamp):
+        reading, _ = self._deferred
+        if not force and self._must_wait(reading[0]):
             return
         self._deferred = None
         if force:
@@ -277,11 +283,11 @@ class RobotNode(Node):
             self.get_logger().warn(f'waited {self.p["lockstep_wait"]} s for relative positions '
                                    'or particle bests; going on without them',
                                    throttle_duration_sec=5.0)
-        self._step(msg, stamp)
+        self._step(reading)
 
     def _check_wait(self):
         if self._deferred is not None and \
-                time.monotonic() - self._deferred[2] > float(self.p['lockstep_wait']):
+                time.monotonic() - self._deferred[1] > float(self.p['lockstep_wait']):
             self._release(force=True)
 
     def on_best(self, msg):
@@ -318,18 +324,33 @@ class RobotNode(Node):
         now = self._now()
         return now if in_future(stamp, now, float(self.p['future_tolerance'])) else stamp
 
-    def on_ir(self, msg):
-        bad = validation.check_ir(msg.proximity)
+    def on_ir_bytes(self, data):
+        """A reading as its CDR bytes: read (other encapsulations through rclpy), then on_ir."""
+        try:
+            try:
+                sec, nanosec, proximity = cdr.read_ir_proximity(data)
+            except cdr.Unsupported:
+                m = deserialize_message(data, IrProximity)
+                sec, nanosec, proximity = m.header.stamp.sec, m.header.stamp.nanosec, \
+                    [float(x) for x in m.proximity]
+        except Exception:  # noqa: BLE001 - bytes that are no IrProximity: count, go on
+            return self._reject('ir_malformed')
+        self.on_ir(sec, nanosec, proximity)
+
+    def on_ir(self, sec, nanosec, proximity):
+        """One reading: its stamp (sec, nanosec) and its 9 normalised values."""
+        bad = validation.check_ir(proximity)
         if bad:
             return self._reject(bad)
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = sec * 1_000_000_000 + nanosec
+        reading = (stamp, sec, nanosec, proximity)
         if self._deferred is not None:
-            if stamp == self._deferred[1]:
+            if stamp == self._deferred[0][0]:
                 return                  # repeated while held back: the answer is still to come
             self._release(force=True)   # a newer reading came: go on without what was missing
         v = self.stamps.check(stamp, self._now())
         if v.action == REPEAT:                      # the driver repeated a reading: answer again
-            return self._publish_cmd(msg.header.stamp, self.last_cmd)
+            return self._publish_cmd(reading, self.last_cmd)
         if v.action == OLD:
             return self._reject('ir_old_stamp')
         if v.action == FUTURE:
@@ -359,36 +380,39 @@ class RobotNode(Node):
                                    throttle_duration_sec=5.0)
             self.stepper.skip_readings(0, v.bridged)
         if v.action == STAND_STILL:                 # not started yet
-            return self._publish_cmd(msg.header.stamp, (0.0, 0.0))
+            return self._publish_cmd(reading, (0.0, 0.0))
         if self._must_wait(stamp):
-            self._deferred = (msg, stamp, time.monotonic())
+            self._deferred = (reading, time.monotonic())
             return
-        self._step(msg, stamp)
+        self._step(reading)
 
-    def _step(self, msg, stamp):
+    def _step(self, reading):
+        stamp, sec, nanosec, proximity = reading
         st = self.stepper
         if self.learner is not None and st.reading > 0 and st.readings_to_next_end <= 1 and \
                 self.p['neighborhood'] != 'lbest':
             self._set_ranges(stamp)         # a segment ends: the measurement in force now
-        cmd, events, repositions = st.on_readings(np.array(msg.proximity, dtype=float)[None])
+        cmd, events, repositions = st.on_readings(np.array(proximity, dtype=float)[None])
         self.readings += 1
         if self.learner is not None and self.schedule.realign_due():
             seg, more = self.schedule.realign(stamp)
             cmd = st.replace_segment(0, seg)[None]
             events = list(events) + [(0, e) for e in more]
             repositions = [0] if seg.reposition else []
+        stamp_msg = Time(sec=sec, nanosec=nanosec) if events or \
+            self.readings % int(self.p['status_every']) == 0 else None
         for _, ev in events:
-            self._handle(ev, msg.header.stamp)
+            self._handle(ev, stamp_msg)
         self.last_cmd = (float(cmd[0, 0]), float(cmd[0, 1]))
         if repositions and self.reposition.service_is_ready():
             # answer this step only once the simulator has moved us, so the run is repeatable
             req = RandomizePose.Request(robot_id=self.rid)
             fut = self.reposition.call_async(req)
-            fut.add_done_callback(lambda _f, s=msg.header.stamp: self._publish_cmd(s, self.last_cmd))
+            fut.add_done_callback(lambda _f, r=reading: self._publish_cmd(r, self.last_cmd))
         else:
-            self._publish_cmd(msg.header.stamp, self.last_cmd)
-        if events or self.readings % int(self.p['status_every']) == 0:
-            self._publish_status(msg.header.stamp)
+            self._publish_cmd(reading, self.last_cmd)
+        if stamp_msg is not None:
+            self._publish_status(stamp_msg)
 
     def _set_ranges(self, stamp):
         ranges, age = self.relpos.in_force(stamp)
@@ -400,14 +424,10 @@ class RobotNode(Node):
         self.schedule.set_ranges(ranges or {})     # none yet, or stale: no neighbours
 
     # --- outputs ----------------------------------------------------------------
-    def _publish_cmd(self, stamp, wheels):
-        m = TwistStamped()
-        m.header.stamp = stamp
-        m.header.frame_id = self.frame
+    def _publish_cmd(self, reading, wheels):
+        """The command answering `reading` (stamped as it is): wheel speeds [m/s] as a twist."""
         lin, ang = diff_drive.wheels_to_twist(wheels[0], wheels[1], float(self.p['axle_length']))
-        m.twist.linear.x = float(lin)
-        m.twist.angular.z = float(ang)
-        self.cmd_pub.publish(m)
+        self.cmd_pub.publish(self.cmd_bytes(reading[1], reading[2], float(lin), float(ang)))
 
     def _handle(self, ev, stamp):
         if ev.kind == 'broadcast':
