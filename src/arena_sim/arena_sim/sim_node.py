@@ -242,7 +242,10 @@ class ArenaSim(Node):
             self.clock_pub.publish(c)
             if tap is not None:
                 tap.write(self.tap_clock, time.time_ns(), serialize_message(c))
-        if force or k % self.poses_every == 0:
+        # true poses: for their subscribers (the relpos emulator; none in lbest runs) and the tap
+        # (a publisher's matched count is what delivery goes by: 1 us, the message 24 us)
+        if (force or k % self.poses_every == 0) and (
+                tap is not None or self.poses_pub.get_subscription_count() > 0):
             m = TruePoses()
             m.header.stamp = stamp
             m.header.frame_id = 'arena'
