@@ -1,5 +1,6 @@
-"""dpso_common.cdr reads a TwistStamped's stamp and speeds from its bytes exactly as rclpy's
-deserialize_message does, in either byte order; anything else is refused, not misread."""
+"""dpso_common.cdr reads a TwistStamped's stamp and speeds, and an IrProximity's stamp and
+readings, from their bytes exactly as rclpy's deserialize_message does, in either byte order;
+anything else is refused, not misread."""
 import struct
 
 import numpy as np
@@ -49,23 +50,6 @@ def test_malformed_and_unsupported_bytes_are_refused():
         cdr.read_twist_stamped(bytes(huge))
     with pytest.raises(cdr.Unsupported):
         cdr.read_twist_stamped(b'\x00\x07\x00\x00' + data[4:])     # XCDR2
-
-
-@pytest.mark.parametrize('length', range(0, 20))
-def test_writes_what_rclpy_reads_back(length):
-    rng = np.random.default_rng(100 + length)
-    frame = 'abcdefghijklmnopqrstuvwxyz'[:length]
-    m = TwistStamped()
-    m.header.stamp.sec = int(rng.integers(-2**31, 2**31))
-    m.header.stamp.nanosec = int(rng.integers(0, 10**9))
-    m.header.frame_id = frame
-    m.twist.linear.x, m.twist.angular.z = (float(v) for v in rng.normal(size=2))
-    data = cdr.TwistStampedWriter(frame)(m.header.stamp.sec, m.header.stamp.nanosec,
-                                         m.twist.linear.x, m.twist.angular.z)
-    ref = rclpy_serialization.serialize_message(m)
-    assert len(data) == len(ref)        # the same layout (rclpy leaves its padding unwritten)
-    back = rclpy_serialization.deserialize_message(data, TwistStamped)
-    assert back == m
 
 
 def ir_message(rng, frame):

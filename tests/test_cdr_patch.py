@@ -1,15 +1,17 @@
-"""The simulator's tap patches each step's stamp and readings into CDR templates
-(arena_sim.cdr_patch): the bytes must decode to exactly the message serialised the normal way,
+"""The simulator (its readings, its tap) and the robots (their commands) patch each step's stamp
+and numbers into CDR templates (dpso_common.cdr_patch): the bytes must decode to exactly the message serialised the normal way,
 and be as long. (Not byte-equal: the middleware leaves the alignment padding after a string
 unset, so even two serialisations of one message can differ there.)"""
 import array
+import struct
 
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from arena_sim.cdr_patch import Patcher
+from dpso_common.cdr_patch import Patcher
 from dpso_interfaces.msg import IrProximity
+from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import JointState
 
 
@@ -49,3 +51,21 @@ def test_a_wrong_length_is_refused():
     js.name, js.velocity = ['a', 'b'], [0.0, 0.0]
     with pytest.raises(ValueError):
         Patcher(js, [('velocity', 'd')]).patch(0, 0, b'\0' * 8)
+
+
+@pytest.mark.parametrize('length', range(0, 20))
+def test_a_command_patched_into_its_template_is_the_command(length):
+    """Scalar fields by their path (a robot's cmd_vel): every frame_id length, so every
+    alignment of the float64s after the string."""
+    rng = np.random.default_rng(100 + length)
+    m = TwistStamped()
+    m.header.frame_id = 'abcdefghijklmnopqrstuvwxyz'[:length]
+    p = Patcher(m, [('twist.linear.x', 'd'), ('twist.angular.z', 'd')])
+    for _ in range(20):
+        m.header.stamp.sec = int(rng.integers(-2**31, 2**31))
+        m.header.stamp.nanosec = int(rng.integers(0, 10**9))
+        m.twist.linear.x, m.twist.angular.z = (float(v) for v in rng.normal(size=2))
+        data = p.patch(m.header.stamp.sec, m.header.stamp.nanosec,
+                       struct.pack('<d', m.twist.linear.x), struct.pack('<d', m.twist.angular.z))
+        assert len(data) == len(serialize_message(m))
+        assert deserialize_message(data, TwistStamped) == m

@@ -52,6 +52,7 @@ import numpy as np
 import rclpy
 from dpso_common import cdr, diagnostics, qos, seeds
 from dpso_common.background import BackgroundWriter
+from dpso_common.cdr_patch import Patcher
 from dpso_common.diff_drive import twist_to_wheels, wheel_to_joint_velocity
 from dpso_common.params import declare
 from dpso_common.rejections import RejectionLog
@@ -71,7 +72,6 @@ from std_msgs.msg import String
 from dpso_interfaces.msg import IrProximity, Obstacles, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive, SetObstacles
 
-from .cdr_patch import Patcher
 from .lockstep import ACCEPTED, FUTURE, Lockstep
 from .obstacles import ObstacleError, check as check_obstacles
 from .pose_file import PoseFileWriter
@@ -190,7 +190,7 @@ class ArenaSim(Node):
             self.js_msgs[i].header.frame_id = f'robot_{i}/base_link'
             self.js_msgs[i].name = list(WHEEL_JOINTS)
             self.js_msgs[i].velocity = [0.0, 0.0]
-        # the readings go out as bytes patched into a template (cdr_patch.py): no message to
+        # the readings go out as bytes patched into a template (dpso_common.cdr_patch): no message to
         # convert each step; the tap stores the same bytes
         self.ir_patch = [Patcher(m, [('proximity', 'f')]) for m in self.ir_msgs]
         self.ir_prox = [bytes(36)] * n             # the latest readings, float32 bytes

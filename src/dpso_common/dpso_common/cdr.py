@@ -1,12 +1,12 @@
-"""The two messages of every control step, straight from and to their CDR bytes (plain CDR).
+"""The two messages of every control step read straight from their CDR bytes (plain CDR).
 
 rclpy builds a Python message of several nested objects for every message it hears or sends
 (34 us for a TwistStamped, 19 us for an IrProximity here on a 2-core VM). The simulator hears a
 TwistStamped per robot per control step and needs four numbers of it; a robot hears one
-IrProximity and sends one TwistStamped. So both read the bytes with struct (under 1 us) and
-the robot writes its command into a template. Bytes in an encapsulation other than plain CDR
+IrProximity. So both read the bytes with struct (under 1 us); what they send is patched into
+a template (cdr_patch). Bytes in an encapsulation other than plain CDR
 raise Unsupported (the caller deserialises them with rclpy); bytes too short or inconsistent
-raise ValueError. tests/test_cdr.py checks every number against rclpy's (de)serialisation for
+raise ValueError. tests/test_cdr.py checks every number against rclpy's deserialisation for
 random frame ids and values.
 """
 import struct
@@ -15,9 +15,6 @@ _ENDIAN = {b'\x00\x01': '<', b'\x00\x00': '>'}     # CDR_LE, CDR_BE (encapsulati
 _HEAD = {e: struct.Struct(e + 'iII') for e in '<>'}  # stamp sec, nanosec; frame_id length
 _TWIST = {e: struct.Struct(e + '6d') for e in '<>'}   # linear x y z, angular x y z
 _IR = {e: struct.Struct(e + '10f') for e in '<>'}     # range_max, proximity[9]
-_STAMP = struct.Struct('<iI')
-_F64 = struct.Struct('<d')
-LE = b'\x00\x01\x00\x00'                              # CDR_LE, no options
 
 
 class Unsupported(ValueError):
@@ -56,23 +53,3 @@ def read_ir_proximity(data):
     if len(data) < 4 + at + 40:
         raise ValueError('too short for an IrProximity')
     return sec, nanosec, _IR[e].unpack_from(data, 4 + at)[1:]
-
-
-class TwistStampedWriter:
-    """writer(sec, nanosec, linear_x, angular_z) -> the CDR bytes (little-endian) of a
-    TwistStamped with this frame_id and every other speed 0 [m/s, rad/s]."""
-
-    def __init__(self, frame_id):
-        name = frame_id.encode() + b'\x00'
-        head = _HEAD['<'].pack(0, 0, len(name)) + name
-        head += bytes(-len(head) % 8)
-        self._linear = len(LE) + len(head)
-        self._angular = self._linear + 40           # linear x y z, angular x, then z
-        self._template = LE + head + bytes(48)
-
-    def __call__(self, sec, nanosec, linear_x, angular_z):
-        b = bytearray(self._template)
-        _STAMP.pack_into(b, 4, sec, nanosec)
-        _F64.pack_into(b, self._linear, linear_x)
-        _F64.pack_into(b, self._angular, angular_z)
-        return bytes(b)

@@ -8,10 +8,12 @@ driver's topics (ir_proximity, cmd_vel and, for Models A and B, relative_positio
 swarm channel, so the simulator and real Khepera III drivers are interchangeable
 (docs/DRIVER.md). It subscribes to nothing it does not use: the score comes from the commanded
 speeds, so wheel encoders (joint_states) are for odometry and bags, not for this node.
-The step's two messages travel as bytes (dpso_common.cdr): the reading is read from its CDR
-bytes and the command written into a template, not built as Python messages.
+The step's two messages travel as bytes: the reading is read from its CDR bytes
+(dpso_common.cdr) and the command patched into a template (dpso_common.cdr_patch), not built as
+Python messages.
 """
 import os
+import struct
 import time
 
 import numpy as np
@@ -27,6 +29,7 @@ from dpso_interfaces.srv import RandomizePose
 
 from dpso_common import cdr, diagnostics, diff_drive, qos, seeds
 from dpso_common.background import BackgroundWriter, CsvLog
+from dpso_common.cdr_patch import Patcher
 from dpso_common.config import ConfigError
 from dpso_common.params import declare
 from dpso_common.rejections import RejectionLog
@@ -47,6 +50,7 @@ KIND_CODE = {'new': EvaluationRecord.KIND_NEW, 'best': EvaluationRecord.KIND_BES
 PHASE = {'evaluate': LearningStatus.PHASE_EVALUATING, 'shuffle': LearningStatus.PHASE_SHUFFLING,
          'done': LearningStatus.PHASE_DONE}
 NO_PARTICLE = validation.NO_PARTICLE
+_F64 = struct.Struct('<d')
 REJECTIONS_WRITE_PERIOD = 1.0   # wall s: rejection counts are written at most this often
 RELPOS_KEPT = 32                # relative-position measurements buffered by stamp
 
@@ -105,7 +109,9 @@ class RobotNode(Node):
         ns = self.get_namespace().rstrip('/')
         self.frame = (ns.lstrip('/') or f'robot_{self.rid}') + '/base_link'
         self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', 10)
-        self.cmd_bytes = cdr.TwistStampedWriter(self.frame)
+        cmd = TwistStamped()
+        cmd.header.frame_id = self.frame
+        self.cmd_patch = Patcher(cmd, [('twist.linear.x', 'd'), ('twist.angular.z', 'd')])
         self.status_pub = self.create_publisher(LearningStatus, 'learning_status', qos.STATUS)
         self.best_pub = self.create_publisher(ParticleBest, '/swarm/particle_best', qos.SWARM)
         self.eval_pub = self.create_publisher(EvaluationRecord, '/swarm/evaluations', qos.EVALUATIONS)
@@ -427,7 +433,8 @@ class RobotNode(Node):
     def _publish_cmd(self, reading, wheels):
         """The command answering `reading` (stamped as it is): wheel speeds [m/s] as a twist."""
         lin, ang = diff_drive.wheels_to_twist(wheels[0], wheels[1], float(self.p['axle_length']))
-        self.cmd_pub.publish(self.cmd_bytes(reading[1], reading[2], float(lin), float(ang)))
+        self.cmd_pub.publish(self.cmd_patch.patch(reading[1], reading[2], _F64.pack(lin),
+                                                  _F64.pack(ang)))
 
     def _handle(self, ev, stamp):
         if ev.kind == 'broadcast':
