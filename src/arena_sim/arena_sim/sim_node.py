@@ -190,8 +190,8 @@ class ArenaSim(Node):
             self.js_msgs[i].header.frame_id = f'robot_{i}/base_link'
             self.js_msgs[i].name = list(WHEEL_JOINTS)
             self.js_msgs[i].velocity = [0.0, 0.0]
-        # the readings go out as bytes patched into a template (dpso_common.cdr_patch): no message to
-        # convert each step; the tap stores the same bytes
+        # the readings go out as bytes patched into a template (dpso_common.cdr_patch): no
+        # message to convert each step; the tap stores the same bytes
         self.ir_patch = [Patcher(m, [('proximity', 'f')]) for m in self.ir_msgs]
         self.ir_prox = [bytes(36)] * n             # the latest readings, float32 bytes
         if self.tap is not None:
