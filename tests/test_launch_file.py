@@ -1,8 +1,8 @@
 """The launch path (swarm.launch.py, dpso_experiments/launch_run.py) where launch and
 launch_ros are installed (a ROS 2 Jazzy install; they have no wheels on PyPI): every argument
 described from the spec; a run gives scripts/run's results and ends by itself; a robot that
-dies is respawned and resumes from its checkpoint (on_child_exit:=stop: the run ends); Ctrl-C
-ends everything cleanly."""
+dies is respawned and resumes from its checkpoint, a simulator that dies starts a new clock
+that the results count (on_child_exit:=stop: the run ends); Ctrl-C ends everything cleanly."""
 import csv
 import json
 import os
@@ -86,29 +86,45 @@ def _wait_for(p, marker, lines, timeout):
     return False
 
 
-def test_a_dead_robot_respawns_from_its_checkpoint_and_ctrl_c_ends_all_cleanly(processes,
-                                                                               tmp_path):
+def _kill_child(launched, pattern):
+    pids = subprocess.run(['pgrep', '-P', str(launched.pid), '-f', pattern],
+                          capture_output=True, text=True).stdout.split()
+    assert len(pids) == 1, (pattern, pids)
+    os.kill(int(pids[0]), signal.SIGKILL)
+
+
+def test_dead_nodes_respawn_and_ctrl_c_ends_all_cleanly(processes, tmp_path):
+    """A robot resumes from its checkpoint; the simulator starts again at sim time 0, and the
+    results node counts the time of both clocks."""
     out = tmp_path / 'launch'
     launched = _launch(processes, out, robots=2, particles=2, iterations=50,
                        eval_seconds=30.0, seed=1)
     lines = []
     assert _wait_for(launched, 'iteration 2/50', lines, 120), ''.join(lines)
-    robot = subprocess.run(['pgrep', '-P', str(launched.pid), '-f', '__ns:=/robot_1'],
-                           capture_output=True, text=True).stdout.split()
-    assert len(robot) == 1, robot
-    os.kill(int(robot[0]), signal.SIGKILL)
+    _kill_child(launched, '__ns:=/robot_1')
     assert _wait_for(launched, 'resumed from checkpoint', lines, 60), ''.join(lines)
     assert _wait_for(launched, 'iteration', lines, 60), ''.join(lines)   # learning goes on
+    _kill_child(launched, 'arena_sim --ros-args')
+    assert _wait_for(launched, 'a new time base', lines, 60), ''.join(lines)
+    for _ in range(2):      # two iterations on the new clock: 2 x 30 s, more than the old
+        assert _wait_for(launched, 'iteration', lines, 60), ''.join(lines)   # clock's lead
     processes.kill(launched, signal.SIGINT)     # a terminal's Ctrl-C: the whole group
     rest, _ = launched.communicate(timeout=120)
     text = ''.join(lines) + rest
     assert launched.returncode == 0, text
     assert 'robot_1 exited with code -9: respawning it from its checkpoint' in text
+    assert 'arena_sim exited with code -9: respawning it with the same parameters' in text
     assert not [b for b in BAD if b in text], text
-    assert 'has died' not in text.split('robot_1 exited with code -9')[1], text
+    assert text.count('has died') == 2, text       # the two killed, nothing at Ctrl-C
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['status'] == 'interrupted' and summary['restarts'] == {'robot_1': 1}
-    assert summary['iterations_completed'] >= 2
+    assert summary['status'] == 'interrupted'
+    assert summary['restarts'] == {'robot_1': 1, 'arena_sim': 1}
+    assert summary['iterations_completed'] >= 4
+    # each robot evaluates one controller after another: the run covered at least its
+    # evaluations' sim time (the old clock's lead alone would be less)
+    with open(out / 'evaluations.csv') as f:
+        robots = [row[1] for row in csv.reader(f) if row[0] == 'learn']
+    assert summary['sim_seconds'] >= 30.0 * max(robots.count(r) for r in set(robots)), summary
 
 
 def test_with_on_child_exit_stop_a_dead_robot_ends_the_run(processes, tmp_path):

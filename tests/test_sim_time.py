@@ -1,4 +1,6 @@
 """SimTime: the simulated time a run covered, across phases and simulator restarts."""
+import json
+
 from dpso_experiments.sim_time import SimTime
 
 
@@ -38,3 +40,21 @@ def test_a_restart_late_in_a_phase_does_not_hold_back_the_next():
     st.new_time_base('learn')                   # restarted; the phase ends before it is heard
     st.stamp('alone', 60.0)                     # the next phase's own simulator
     assert st.of('alone') == 60.0
+
+
+def test_the_launch_paths_respawn_count_tells_of_each_new_time_base(tmp_path):
+    from dpso_experiments.results_node import SimRestarts
+    path = tmp_path / 'restarts.json'
+    path.write_text(json.dumps({'arena_sim': 1}))   # an earlier phase's simulator
+    sr = SimRestarts(str(path))
+    assert sr.new() == 0
+    path.write_text(json.dumps({'arena_sim': 1, 'robot_0': 1}))
+    assert sr.new() == 0                            # a robot's respawn: the same clock
+    path.write_text(json.dumps({'arena_sim': 3, 'robot_0': 1}))
+    assert sr.new() == 2 and sr.new() == 0          # two respawns, each counted once
+    for bad in ('{"arena_sim": "x"}', '[1]', 'not json', '{"arena_sim": 2}'):
+        path.write_text(bad)                        # broken, or lower: nothing new
+        assert sr.new() == 0, bad
+    path.unlink()
+    assert sr.new() == 0
+    assert SimRestarts(str(tmp_path / 'none.json')).new() == 0

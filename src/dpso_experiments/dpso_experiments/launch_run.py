@@ -7,7 +7,8 @@ the phase's nodes are stopped and, once all have exited, the next phase starts (
 the final selection in OUT/state/results.json); after the last phase the launch shuts down.
 Node parameters: the installed config/<node>.yaml of each package first, the launch
 arguments over them. on_child_exit:=restart respawns a node that dies (a robot resumes from its
-checkpoint in OUT/state; counted in summary.json "restarts"); stop ends the run.
+checkpoint in OUT/state; a simulator's new clock is the results node's new time base, from
+OUT/state/restarts.json; counted in summary.json "restarts"); stop ends the run.
 Imports launch and launch_ros: only where they are installed (a ROS 2 Jazzy install)."""
 import json
 import os

@@ -38,6 +38,28 @@ def _load(path, default):
         return default
 
 
+class SimRestarts:
+    """The simulator's respawns as the launch file counts them (OUT/state/restarts.json,
+    written when it sees the simulator die, RESPAWN_DELAY before the new one starts): new()
+    says how many happened since the last call (none at the start: earlier phases')."""
+
+    def __init__(self, path):
+        self.path = path
+        self.seen = self._count()
+
+    def _count(self):
+        try:
+            n = _load(self.path, {}).get('arena_sim', 0)
+        except AttributeError:          # not a JSON object
+            return 0
+        return n if isinstance(n, int) and n >= 0 else 0
+
+    def new(self):
+        n = self._count()
+        k, self.seen = max(0, n - self.seen), max(self.seen, n)
+        return k
+
+
 class PhaseResults:
     def __init__(self, node, out, phase, stop):
         self.node, self.out, self.phase, self.stop = node, out, phase, stop
@@ -57,10 +79,13 @@ class PhaseResults:
             self.monitor.reset(run_nodes.phase_robots(o, phase), phase,
                                max_records=2 * o['final_test_repeats'])
         self.results.monitor = self.monitor
+        self.sim_restarts = SimRestarts(run_nodes.restarts_path(out))
 
     def check(self):
         if self.stop:
             raise KeyboardInterrupt
+        for _ in range(self.sim_restarts.new()):    # its clock starts again at 0
+            self.monitor.simulator_restarted()
         if time.monotonic() > self.results.wall0 + self.o['timeout']:
             raise TimeoutError(f"run exceeded timeout {self.o['timeout']:g} s")
 
