@@ -3,11 +3,15 @@ import collections
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
+
+from run_files import wait_for
 
 ROBOTS = 4
 
@@ -49,6 +53,30 @@ def test_run_completes_every_iteration_and_writes_its_files(lbest_run):
         assert os.path.getsize(os.path.join(out, f)) > 0
     for r in range(ROBOTS):
         assert os.path.exists(os.path.join(out, 'logs', f'robot_{r}.log'))
+
+
+def test_a_robot_paused_past_step_timeout_breaks_the_lockstep_and_the_run_says_so(
+        ros_env, tmp_path, processes):
+    """The simulator stops waiting for a robot that has not answered for step_timeout (wall
+    s): the run goes on and completes, no longer its seed's run, and says so."""
+    out = tmp_path / 'paused'
+    cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', '2', '--particles', '2',
+           '--iterations', '3', '--eval-seconds', '10', '--skip-final', '--seed', '5',
+           '--step-timeout', '0.3', '--out', str(out)]
+    p = processes.start(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log = out / 'logs' / 'arena_sim.log'
+    wait_for(lambda: log.exists() and 'starting lockstep' in log.read_text(), 60, 'the start', p)
+    pid = json.loads((out / 'pids.json').read_text())['robot_1']
+    os.killpg(pid, signal.SIGSTOP)
+    time.sleep(1.0)
+    os.killpg(pid, signal.SIGCONT)
+    text, _ = p.communicate(timeout=120)
+    assert p.returncode == 0, text
+    s = json.loads((out / 'summary.json').read_text())
+    assert s['status'] == 'completed'
+    assert s['lockstep']['held'] is False and s['lockstep']['silenced'] >= 1, s['lockstep']
+    assert "lockstep broken (silenced" in text and "not seed 5's repeatable run" in text, text
+    assert 'silent for 0.3 s' in log.read_text()
 
 
 def test_every_robot_received_the_others_bests_over_dds(lbest_run):
@@ -118,6 +146,8 @@ def test_the_final_protocol_runs_end_to_end_on_the_ros_path(ros_env, tmp_path):
     assert f['selection_means'] == {p: float(np.mean(v)) for p, v in sel.items()}
     assert f['selected_particle'] == int(max(sel, key=lambda p: (np.mean(sel[p]), -int(p))))
     assert s['best_weights'] == f['best_weights'] and len(f['best_weights']) == 24
+    assert s['lockstep'] == {'held': True, 'silenced': 0, 'started_without': 0,
+                             'wait_timed_out': 0}       # every phase waited for every robot
     for k in ('alone', 'team'):
         runs = f[f'{k}_runs']
         assert len(runs) == tests and all(0.0 <= x <= 1.0 for x in runs)

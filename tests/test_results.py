@@ -109,3 +109,30 @@ def test_the_results_node_refuses_an_unprepared_directory(processes, tmp_path):
     assert p.returncode == 2, out
     assert 'bad options: out: no run options in' in out and 'Traceback' not in out, out
     assert run_nodes.options_path(str(tmp_path)) in out
+
+
+def test_the_lockstep_holds_until_a_node_counts_a_break(tmp_path):
+    """summary.json 'lockstep': the breaks the simulator and the robots counted
+    (rejections.LockstepLog files), held only where there are none; None in realtime."""
+    from dpso_common.rejections import LockstepLog
+    o = _opts()
+    state = tmp_path / 'state'
+    state.mkdir()
+    r = RunResults(str(tmp_path), o)
+    clean = {'held': True, 'silenced': 0, 'started_without': 0, 'wait_timed_out': 0}
+    assert r.lockstep() == clean and r.lockstep_warning() is None     # no files yet
+    for name in ('arena_sim', 'robot_0', 'robot_1'):
+        LockstepLog(run_nodes.lockstep_path(str(tmp_path), name)).write(force=True)
+    assert r.lockstep() == clean                                       # files, no counts
+    sim = LockstepLog(run_nodes.lockstep_path(str(tmp_path), 'arena_sim'))
+    sim.count('silenced', 2)
+    sim.write()
+    robot = LockstepLog(run_nodes.lockstep_path(str(tmp_path), 'robot_1'))
+    robot.count('wait_timed_out')
+    robot.write()
+    (state / 'lockstep_robot_0.json').write_text('{"lockstep": ')    # cut short: skipped
+    assert r.lockstep() == dict(clean, held=False, silenced=2, wait_timed_out=1)
+    assert 'silenced 2, wait_timed_out 1' in r.lockstep_warning()
+    assert LockstepLog(run_nodes.lockstep_path(str(tmp_path), 'arena_sim')).counts == \
+        {'silenced': 2}                                                # a restart goes on
+    assert RunResults(str(tmp_path), _opts(mode='realtime')).lockstep() is None

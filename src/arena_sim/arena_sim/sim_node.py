@@ -55,7 +55,7 @@ from dpso_common.background import BackgroundWriter
 from dpso_common.cdr_patch import Patcher
 from dpso_common.diff_drive import twist_to_wheels, wheel_to_joint_velocity
 from dpso_common.params import declare
-from dpso_common.rejections import RejectionLog
+from dpso_common.rejections import LockstepLog, RejectionLog
 from dpso_common.spin import run_node
 from dpso_common.tap import TapWriter
 from rclpy.node import Node
@@ -131,6 +131,9 @@ class ArenaSim(Node):
         # after a step_timeout)
         self.writer = BackgroundWriter()                    # files: off the stepping path
         self.rejections = RejectionLog(rej_file or None, writer=self.writer, node='arena_sim')
+        # lockstep: each robot not waited for makes the run differ from its seed's
+        self.breaks = LockstepLog(p['lockstep_file'] or None, writer=self.writer,
+                                  node='arena_sim')
         self.pose_file = PoseFileWriter(pose_log, n, self.writer) if pose_log else None
         self.tap = TapWriter(tap, self.writer) if tap else None
         if self.tap is not None:
@@ -145,13 +148,14 @@ class ArenaSim(Node):
                            for i in range(n)]
             self.tap_cmd = [t(f'/robot_{i}/cmd_vel', 'geometry_msgs/msg/TwistStamped', rel)
                             for i in range(n)]
-        if self.rejections.load_error:
-            self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
+        for log in (self.rejections, self.breaks):
+            if log.load_error:
+                self.get_logger().error(f'counts restart: {log.load_error}')
         self.done = False
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'arena_sim', 'arena_sim', self.rejections.counts, self.rejections.write_errors,
-            dict(step=self.world.step_count,
-                 invalid_commands=self.invalid_commands))])
+            dict(step=self.world.step_count, invalid_commands=self.invalid_commands,
+                 **{f'lockstep_{k}': v for k, v in self.breaks.counts.items()}))])
 
         self.ir_pubs, self.js_pubs = [], []
         for i in range(n):
@@ -231,6 +235,7 @@ class ArenaSim(Node):
         if self.tap is not None:
             self.tap.flush()
         self.rejections.close()
+        self.breaks.close()
         self.writer.close()
 
     def publish_step(self, force=False):
@@ -419,16 +424,21 @@ class ArenaSim(Node):
 
     def on_watchdog(self):
         self.rejections.maybe_write()
+        self.breaks.maybe_write()
         if self.done or (self.mode == 'realtime' and self.lock.started):
             return      # realtime: on_realtime_tick watches the robots once started
         t = self.lock.tick(time.monotonic(), self.active)
         if t.start_missing is not None:
             self.get_logger().warning(f'startup_timeout: starting without robots {t.start_missing}')
+            if self.mode == 'lockstep' and t.start_missing:
+                self.breaks.count('started_without', len(t.start_missing))
             self.start('startup_timeout')
             return
         if t.republish:
             self.republish_readings()
         if t.silenced:
+            if self.mode == 'lockstep':
+                self.breaks.count('silenced', len(t.silenced))
             self.get_logger().warning(
                 f'robots {t.silenced} silent for {self.step_timeout:g} s at sim time '
                 f'{self.world.time:.3f} s: treated as stopped, no longer waited for',

@@ -45,6 +45,8 @@ SPEC = Spec(
           'set_obstacles requests were accepted (scripts/run --continuous: its changes)',
           lo=0, hi=1000),
     REJECTIONS_FILE.but(help='JSON file of rejected cmd_vel counts per reason ("" = none)'),
+    Param('lockstep_file', str, '', "JSON file of the lockstep's breaks per reason: robots "
+          'silenced after step_timeout, started without after startup_timeout ("" = none)'),
     Param('tap', str, '', 'file recording what this node publishes and receives, as CDR '
           '(dpso_common.tap; scripts/run --record merges it into the bag; "" = none)'),
     Param('pose_log', str, '', 'file of every step\'s true poses (arena_sim.pose_file; '

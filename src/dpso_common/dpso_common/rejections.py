@@ -1,16 +1,18 @@
-"""Counts of rejected input per reason, for every node and the monitor (docs/DRIVER.md). No ROS."""
+"""Counts per reason kept in a JSON file: rejected input, for every node and the monitor
+(docs/DRIVER.md), and the lockstep's breaks (the simulator's and each robot's). No ROS."""
 import json
 import time
 
 from .files import write_json_atomic
 
 
-class RejectionLog:
-    """Counts of rejected input per reason, kept in a JSON file (written atomically at most
-    every `period` wall seconds while counts change, and by write(); loaded again on start,
-    so a restarted process goes on counting). path None: counts in memory only. writer: a
+class CountLog:
+    """Counts per reason, kept in a JSON file under `key` (written atomically at most every
+    `period` wall seconds while counts change, and by write(); loaded again on start, so a
+    restarted process goes on counting). path None: counts in memory only. writer: a
     background.BackgroundWriter that does the writes off the caller's thread (None: the
     caller's). A write that fails (a full disk) is counted in write_errors, never raised."""
+    key = 'counts'
 
     def __init__(self, path=None, period=1.0, writer=None, **extra):
         self._time = time.monotonic
@@ -27,14 +29,14 @@ class RejectionLog:
         if path:
             try:
                 with open(path) as f:
-                    self.counts = {str(k): int(v) for k, v in json.load(f)['rejected'].items()}
+                    self.counts = {str(k): int(v) for k, v in json.load(f)[self.key].items()}
             except FileNotFoundError:
                 pass
             except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
                 self.load_error = f'{path}: {e}'
 
-    def count(self, reason):
-        self.counts[reason] = self.counts.get(reason, 0) + 1
+    def count(self, reason, n=1):
+        self.counts[reason] = self.counts.get(reason, 0) + int(n)
         self._dirty = True
         if self._time() - self._written >= self.period:
             self.write()
@@ -52,7 +54,7 @@ class RejectionLog:
     def write(self, force=False):
         if not self.path or not (force or self._dirty):
             return
-        doc = dict(self.extra, rejected=dict(sorted(self.counts.items())), total=self.total)
+        doc = dict(self.extra, **{self.key: dict(sorted(self.counts.items()))}, total=self.total)
         self._dirty = False
         self._written = self._time()
         if self.writer is not None:
@@ -73,3 +75,17 @@ class RejectionLog:
             self.write_errors += 1
             self.last_write_error = f'{self.path}: {e}'
             self._dirty = True      # try again at the next write
+
+
+class RejectionLog(CountLog):
+    """Rejected input per reason: {..., "rejected": {reason: count}, "total": n}."""
+    key = 'rejected'
+
+
+class LockstepLog(CountLog):
+    """The lockstep's breaks, each of which makes a run differ from its seed's (the engine's)
+    run: {..., "lockstep": {reason: count}, "total": n}. The simulator counts 'silenced' (a
+    robot not waited for any more after step_timeout) and 'started_without' (startup_timeout);
+    a robot counts 'wait_timed_out' (a segment end that went on without the relative positions
+    or particle bests it waits for, after lockstep_wait)."""
+    key = 'lockstep'

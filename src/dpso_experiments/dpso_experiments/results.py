@@ -130,6 +130,33 @@ class RunResults:
         out['monitor'] = self.monitor_rejected()
         return out
 
+    def lockstep(self):
+        """Lockstep runs: the breaks counted in OUT/state/lockstep_<name>.json (robots the
+        simulator stopped waiting for, robots it started without, segment ends that went on
+        without what they wait for) and `held`: none, so the run is its seed's, the one the
+        engine gives. None in realtime mode."""
+        if self.o.get('mode') != 'lockstep':
+            return None
+        out = dict.fromkeys(('silenced', 'started_without', 'wait_timed_out'), 0)
+        for name in ['arena_sim'] + [f'robot_{r}' for r in range(self.o['robots'])]:
+            try:
+                with open(run_nodes.lockstep_path(self.out, name)) as f:
+                    counts = json.load(f)['lockstep']
+                for k, v in counts.items():
+                    out[str(k)] = out.get(str(k), 0) + int(v)
+            except (OSError, ValueError, KeyError, TypeError, AttributeError):
+                pass        # no file: nothing counted (a file is written once there is)
+        return dict(held=not any(out.values()), **out)
+
+    def lockstep_warning(self):
+        """A line for the end of a lockstep run that broke (None where it held)."""
+        ls = self.lockstep()
+        if ls is None or ls['held']:
+            return None
+        what = ', '.join(f'{k} {v}' for k, v in ls.items() if k != 'held' and v)
+        return (f"lockstep broken ({what}): this run is not seed {self.o['seed']}'s repeatable "
+                "run (summary.json 'lockstep'; the nodes' logs say when)")
+
     def _timing(self):
         """startup_seconds: wall s from the run's start to the first simulated step;
         learning_realtime_factor: sim s per wall s of the learning phase from that step on."""
@@ -152,7 +179,8 @@ class RunResults:
             sim_seconds=float(sum(self.phase_sim().values())),
             wall_seconds=time.monotonic() - self.wall0,
             history=hist, final=final, evaluations=len(evals),
-            restarts=dict(sorted(self.restarts.items())), rejected=self._rejections())
+            restarts=dict(sorted(self.restarts.items())), rejected=self._rejections(),
+            lockstep=self.lockstep())
         summary.update(self._timing())
         if final is not None:
             summary['best_weights'] = final['best_weights']

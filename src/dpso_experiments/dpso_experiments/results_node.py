@@ -112,6 +112,9 @@ class PhaseResults:
             self.results.save(done=self.phase)   # the next phase's process goes on from here
         else:
             self.results.write_pictures(final, log=log.warn)
+        warning = self.results.lockstep_warning()
+        if warning and status != 'running':
+            log.warn(warning)
         log.info(f"{self.phase}: {status}; results in {self.out}")
         return code
 

@@ -87,7 +87,8 @@ def sim_params(o, out, phase):
              wait_for_obstacles=len(arena_plan(o)) if phase == 'learn' else 0,
              pose_log=pose_path(out, phase),
              tap=os.path.join(tap_dir(out), f'{phase}.tap') if o['record'] else '',
-             rejections_file=os.path.join(state_dir(out), 'rejections_arena_sim.json'))
+             rejections_file=os.path.join(state_dir(out), 'rejections_arena_sim.json'),
+             lockstep_file=lockstep_path(out, 'arena_sim') if o['mode'] == 'lockstep' else '')
     if phase != 'learn':
         p['final_test'] = phase
     return p
@@ -140,6 +141,11 @@ def recorder_params(o, out):
 def options_path(out):
     """The run's options as the launch file checked them (results_node.py reads them)."""
     return os.path.join(state_dir(out), 'run_options.json')
+
+
+def lockstep_path(out, name):
+    """The lockstep's breaks counted by arena_sim or robot_<r> (rejections.LockstepLog)."""
+    return os.path.join(state_dir(out), f'lockstep_{name}.json')
 
 
 def restarts_path(out):

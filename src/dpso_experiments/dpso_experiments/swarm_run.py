@@ -182,6 +182,9 @@ class SwarmRun:
             self.monitor.destroy_node()
             rclpy.try_shutdown()
             signal.signal(signal.SIGINT, prev)
+        warning = self.results.lockstep_warning()
+        if warning:
+            print(warning, flush=True)
         print(f'run {status}; results in {self.out}', flush=True)
         return code
 

@@ -32,7 +32,7 @@ from dpso_common.background import BackgroundWriter, CsvLog
 from dpso_common.cdr_patch import Patcher
 from dpso_common.config import ConfigError
 from dpso_common.params import declare
-from dpso_common.rejections import RejectionLog
+from dpso_common.rejections import LockstepLog, RejectionLog
 from dpso_common.spin import run_node
 
 from . import relpos_rounds, signing, validation
@@ -73,8 +73,13 @@ class RobotNode(Node):
         self.rejections = RejectionLog(
             os.path.join(p['state_dir'], f'rejections_robot_{self.rid}.json')
             if p['state_dir'] else None, REJECTIONS_WRITE_PERIOD, self.writer, robot_id=self.rid)
-        if self.rejections.load_error:
-            self.get_logger().error(f'rejection counts restart: {self.rejections.load_error}')
+        # lockstep: a segment end that went on without what it waits for (after lockstep_wait)
+        self.breaks = LockstepLog(
+            os.path.join(p['state_dir'], f'lockstep_robot_{self.rid}.json')
+            if p['state_dir'] else None, REJECTIONS_WRITE_PERIOD, self.writer, robot_id=self.rid)
+        for log in (self.rejections, self.breaks):
+            if log.load_error:
+                self.get_logger().error(f'counts restart: {log.load_error}')
         self.rejected = self.rejections.counts
         try:
             self.signer, self.verifier = signing.load_team(p['key_dir'], p['run_nonce'],
@@ -125,7 +130,6 @@ class RobotNode(Node):
         self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose')
         self.relpos = RangeBuffer(RELPOS_KEPT, float(p['relpos_max_age']))
         self._deferred = None            # (reading, wall time) of a reading held back
-        self.lockstep_timeouts = 0
         if float(p['lockstep_wait']) > 0:
             self.create_timer(0.1, self._check_wait,     # lockstep_wait is seconds: 0.1 s will do
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -140,7 +144,7 @@ class RobotNode(Node):
         self.realignments = 0            # times this robot skipped to the swarm's iteration
         self.relpos_stale = 0            # segment ends whose relative positions were stale
         diagnostics.publish_periodically(self, self._diagnostics)
-        self.create_timer(REJECTIONS_WRITE_PERIOD, self.rejections.maybe_write,
+        self.create_timer(REJECTIONS_WRITE_PERIOD, self._maybe_write_counts,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))   # wall time
         self.get_logger().info(
             f'robot {self.rid}: task={p["task"]} particles={self.assignment[self.rid]} '
@@ -182,6 +186,10 @@ class RobotNode(Node):
                               ['robot', 'mode', 'iteration', 'particle', 'kind', 'performance'],
                               self.writer)
 
+    def _maybe_write_counts(self):
+        self.rejections.maybe_write()
+        self.breaks.maybe_write()
+
     def write_rejections(self, force=False):
         """state_dir/rejections_robot_<id>.json: {"robot_id", "rejected": {reason: count},
         "total"}, atomically; at each checkpoint, at most every REJECTIONS_WRITE_PERIOD wall
@@ -193,6 +201,7 @@ class RobotNode(Node):
         if self.csv is not None:
             self.csv.close()
         self.rejections.close()
+        self.breaks.close()
         self.writer.close()
 
     def _diagnostics(self):
@@ -211,6 +220,7 @@ class RobotNode(Node):
                                        gaps_restarted=self.gaps_restarted,
                                        realignments=self.realignments,
                                        relpos_stale=self.relpos_stale,
+                                       lockstep_wait_timeouts=self.breaks.total,
                                        writes_dropped=w.dropped))]
 
     # --- inputs ----------------------------------------------------------------
@@ -285,7 +295,7 @@ class RobotNode(Node):
             return
         self._deferred = None
         if force:
-            self.lockstep_timeouts += 1
+            self.breaks.count('wait_timed_out')
             self.get_logger().warn(f'waited {self.p["lockstep_wait"]} s for relative positions '
                                    'or particle bests; going on without them',
                                    throttle_duration_sec=5.0)
