@@ -74,3 +74,19 @@ def test_realtime_silences_robots_whose_commands_stopped():
     assert lk.realtime_silenced(1.2) == [1]          # robot 1 never commanded
     assert lk.realtime_silenced(1.6) == [0]
     assert lk.realtime_command(1, 1.7) is True and lk.live[1]
+
+
+def test_a_robot_still_owed_gets_its_reading_again_until_it_answers_or_is_silenced():
+    lk = Lockstep(3, step_timeout=2.0, startup_timeout=60.0, now=0.0, started=True)
+    lk.stepped(DT, 10.0)
+    lk.command(0, DT, 10.1)
+    assert lk.tick(10.4, ALL).remind == []           # not late yet
+    assert lk.tick(10.5, ALL).remind == [1, 2]       # every owed_republish s: the owed ones
+    assert lk.tick(10.7, ALL).remind == []
+    lk.command(1, DT, 10.8)
+    assert lk.tick(11.0, ALL).remind == [2]
+    assert lk.tick(11.5, np.array([True, True, False])).remind == []   # inactive: not owed
+    t = lk.tick(12.0, ALL)
+    assert t.silenced == [2] and t.remind == []      # step_timeout: no more reminders
+    lk.stepped(2 * DT, 12.0)                         # a new step: late counts from it
+    assert lk.tick(12.4, ALL).remind == [] and lk.tick(12.5, ALL).remind == [0, 1]

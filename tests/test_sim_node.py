@@ -39,6 +39,7 @@ class Agent:
         self.n = n
         self.linear = [linear] * n
         self.answering = [True] * n
+        self.drop = [0] * n                   # readings to ignore, as if lost on the way
         self.ir_stamps = [[] for _ in range(n)]
         self.first_cmd = [None] * n           # stamp of the first command with linear != 0
         self.clock = []                       # (wall, ns)
@@ -72,6 +73,9 @@ class Agent:
     def _on_ir(self, i, m):
         self.ir_stamps[i].append(ns(m.header.stamp))
         if not self.answering[i]:
+            return
+        if self.drop[i]:
+            self.drop[i] -= 1
             return
         out = self._Twist()
         out.header.stamp = m.header.stamp
@@ -169,6 +173,26 @@ def test_lockstep_clock_steps_once_per_answer_and_waits_for_silent_robot(
     a.wait(lambda: a.clock[-1][1] >= c3 + 50 * DT_NS, 10, 'clock to keep running')
     assert sim.poll() is None, log(tmp_path)
     assert 'silent' in log(tmp_path)
+
+
+def test_a_lost_reading_is_sent_again_and_the_lockstep_holds(processes, agent_factory, tmp_path):
+    """A robot that never got a step's reading is sent it again after 0.5 s and answers it: the
+    world waits for it (no robot silenced, no step skipped) and goes on."""
+    start_sim(processes, tmp_path, robots=2, seed=1, step_timeout=5.0, startup_timeout=30.0)
+    a = agent_factory(2)
+    a.wait(lambda: len(a.clock) > 0 and a.clock[-1][1] >= 50 * DT_NS, 20, 'lockstep to run')
+    lost_from = len(a.ir_stamps[1])
+    a.drop[1] = 1
+    a.wait(lambda: a.clock[-1][1] >= a.clock[-2][1] and len(a.ir_stamps[1]) > lost_from + 30,
+           10, 'the world to go on')
+    s = np.array(a.ir_stamps[1][lost_from:])
+    assert (np.diff(s) == 0).sum() == 1, 'the lost reading came exactly once more'
+    assert np.all(np.diff(np.unique(s)) == DT_NS), 'no step skipped'
+    c = np.array([x[1] for x in a.clock])
+    assert np.all(np.diff(c[c > 0]) == DT_NS)
+    walls = np.array([w for w, _ in a.clock])
+    assert 0.4 < np.diff(walls).max() < 2.0          # it waited for the resent reading
+    assert 'silent' not in log(tmp_path)
 
 
 def test_realtime_starts_once_every_robot_answered(processes, agent_factory, tmp_path):

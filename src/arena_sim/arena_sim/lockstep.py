@@ -5,7 +5,8 @@ time) and its watchdog ticks; it answers with what to do. Unit-tested in tests/t
 Lockstep: the world goes from step k to k+1 as soon as every active, live robot has answered
 step k's readings with a command stamped with step k's stamp. A robot that has not answered after
 `step_timeout` wall seconds is marked silent (treated as stopped, no longer waited for) until it
-commands again. Before the start, step 0 is re-published every `startup_republish` s until every
+commands again; before that, every `owed_republish` s, the robots still owed get their readings
+again (a reading lost on the way, a robot restarted since it went out: they answer it then). Before the start, step 0 is re-published every `startup_republish` s until every
 active robot has answered, or `startup_timeout` passes (the missing ones start silent). When no
 active robot is live the world pauses and re-publishes every `paused_republish` s.
 Realtime: the world starts as in lockstep, then steps on a timer; a robot whose last command is
@@ -23,14 +24,17 @@ class Tick:
     """What the watchdog must do now."""
     start_missing: list = None       # start without these robots (startup_timeout), if not None
     republish: bool = False          # re-publish the current readings
+    remind: list = field(default_factory=list)     # robots owed the step: their readings again
     silenced: list = field(default_factory=list)   # robots just marked silent
 
 
 class Lockstep:
     def __init__(self, n, step_timeout, startup_timeout, now, startup_republish=0.1,
-                 paused_republish=0.5, started=False):
+                 paused_republish=0.5, owed_republish=0.5, started=False):
         self.step_timeout, self.startup_timeout = float(step_timeout), float(startup_timeout)
         self.startup_republish, self.paused_republish = startup_republish, paused_republish
+        self.owed_republish = owed_republish
+        self.last_remind = now
         self.answered = np.zeros(n, dtype=bool)     # answered the current step
         self.live = np.ones(n, dtype=bool)          # not marked silent
         self.last_cmd_wall = np.full(n, now)        # realtime: wall time of the latest command
@@ -83,7 +87,7 @@ class Lockstep:
         """The world took a step; its readings (stamped stamp_ns) went out at `now`."""
         self.stamp_ns = stamp_ns
         self.answered[:] = False
-        self.step_wall = now
+        self.step_wall = self.last_remind = now
 
     # --- watchdog ---------------------------------------------------------------------
     def tick(self, now, active):
@@ -101,10 +105,14 @@ class Lockstep:
                 t.republish, self.last_republish = True, now
             return t
         late = self.waiting_for(active)
-        if np.any(late) and now - self.step_wall >= self.step_timeout:
+        if not late.any():
+            return t
+        if now - self.step_wall >= self.step_timeout:
             self.live[late] = False
             t.silenced = np.flatnonzero(late).tolist()
             self.last_republish = now
+        elif now - self.last_remind >= self.owed_republish:
+            t.remind, self.last_remind = np.flatnonzero(late).tolist(), now
         return t
 
     def realtime_silenced(self, now):

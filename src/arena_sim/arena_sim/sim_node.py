@@ -27,8 +27,10 @@ Modes
 -----
 ``lockstep``: the world goes from step k to k+1 as soon as every active, live robot has answered
 step k's readings with a cmd_vel stamped with step k's stamp (event driven, from the cmd_vel
-callback).  A robot that has not answered after ``step_timeout`` wall seconds is marked silent
-(logged), treated as stopped (0, 0) and no longer waited for, until it sends a command again.  At
+callback).  A robot still owed after 0.5 wall s gets its reading again, every 0.5 s (a reading
+lost, a robot restarted since: it answers then).  One that has not answered after
+``step_timeout`` wall seconds is marked silent (logged, counted in ``lockstep_file``), treated as
+stopped (0, 0) and no longer waited for, until it sends a command again.  At
 startup step 0's readings are re-published every 0.1 s until every active robot has answered (or
 ``startup_timeout``).  When no active robot is live the simulation pauses and re-publishes the
 current readings every 0.5 s until one answers.  Commands stamped with an earlier step are counted
@@ -125,6 +127,7 @@ class ArenaSim(Node):
         n = self.n
         self.cmd = np.zeros((n, 2))                 # latest wheel command [m/s]
         self.invalid_commands = 0
+        self.reminders = 0                          # readings re-sent to robots still owed
         self.pending_teleports = set()
         self.pending_obstacles = []                 # (stamp ns, layout), in stamp order
         # non_finite_cmd_vel, future_cmd_vel (stale commands are counted apart: they are normal
@@ -155,6 +158,7 @@ class ArenaSim(Node):
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'arena_sim', 'arena_sim', self.rejections.counts, self.rejections.write_errors,
             dict(step=self.world.step_count, invalid_commands=self.invalid_commands,
+                 readings_resent=self.reminders,
                  **{f'lockstep_{k}': v for k, v in self.breaks.counts.items()}))])
 
         self.ir_pubs, self.js_pubs = [], []
@@ -286,6 +290,7 @@ class ArenaSim(Node):
         self.js_listened = [p.get_subscription_count() > 0 for p in self.js_pubs]
 
     def republish_readings(self, which=None):
+        """The current readings again: every robot's and /clock, or (which) those robots'."""
         stamp = self.stamp
         tap = self.tap
         for i in (range(self.n) if which is None else which):
@@ -293,6 +298,8 @@ class ArenaSim(Node):
             self.ir_pubs[i].publish(data)
             if tap is not None:
                 tap.write(self.tap_ir[i], time.time_ns(), data)
+        if which is not None:
+            return
         c = Clock(clock=stamp)
         self.clock_pub.publish(c)
         if tap is not None:
@@ -436,6 +443,9 @@ class ArenaSim(Node):
             return
         if t.republish:
             self.republish_readings()
+        if t.remind:
+            self.reminders += len(t.remind)
+            self.republish_readings(t.remind)
         if t.silenced:
             if self.mode == 'lockstep':
                 self.breaks.count('silenced', len(t.silenced))

@@ -261,12 +261,12 @@ class RobotNode(Node):
         return self.relpos.latest_at(stamp)
 
     def _must_wait(self, stamp):
-        """Lockstep: does the reading at `stamp` end a segment that needs relative positions or
-        particle bests that have not arrived yet?"""
+        """Lockstep: what the reading at `stamp` waits for, if it ends a segment that needs
+        relative positions or particle bests that have not arrived yet ('' where none)."""
         st = self.stepper
         if float(self.p['lockstep_wait']) <= 0 or self.learner is None or st.reading == 0 \
                 or st.readings_to_next_end > 1:
-            return False
+            return ''
         if self.p['neighborhood'] != 'lbest':
             dt = float(self.p['control_dt'])
             k = int(round(stamp * 1e-9 / dt))
@@ -275,29 +275,34 @@ class RobotNode(Node):
                                                     dt, rate) * int(round(dt * 1e9))
             got = self._ranges_at(stamp)
             if got is None or got[0] < due:
-                return True
+                return (f'the relative positions of sim time {due * 1e-9:.3f} s (latest: '
+                        f'{"none" if got is None else f"{got[0] * 1e-9:.3f} s"})')
         seg, lr = st.segments[0], self.learner
         if seg.kind == 'shuffle' and seg.exchange and lr.phase == 'move' and \
                 lr.iteration < self.cfg.iterations:
+            missing = []
             for pid in range(int(self.p['particles'])):
                 if pid not in lr.particles:
                     kb = lr.known_bests.get(pid)
                     if kb is None or kb.iteration < lr.iteration:
-                        return True
-        return False
+                        missing.append(pid)
+            if missing:
+                return f'the iteration {lr.iteration} bests of particles {missing}'
+        return ''
 
     def _release(self, force=False):
         """Go on with a held-back reading once what it waits for is there (or on timeout)."""
         if self._deferred is None:
             return
         reading, _ = self._deferred
-        if not force and self._must_wait(reading[0]):
+        missing = self._must_wait(reading[0])
+        if missing and not force:
             return
         self._deferred = None
-        if force:
+        if force and missing:
             self.breaks.count('wait_timed_out')
-            self.get_logger().warn(f'waited {self.p["lockstep_wait"]} s for relative positions '
-                                   'or particle bests; going on without them',
+            self.get_logger().warn(f'waited {self.p["lockstep_wait"]} s for {missing}; going '
+                                   'on without them (the lockstep breaks)',
                                    throttle_duration_sec=5.0)
         self._step(reading)
 
