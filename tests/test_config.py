@@ -20,9 +20,9 @@ from relpos_emulator.spec import SPEC as RELPOS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NODES = {'robot': ROBOT, 'arena_sim': SIM, 'relpos_emulator': RELPOS, 'recorder': RECORDER}
-# scripts/run's own defaults for two node parameters (spec.py says why); the launch file has
+# scripts/run's own defaults for three node parameters (spec.py says why); the launch file has
 # them too, but for its own (spec.LAUNCH_DEFAULTS)
-RUN_DEFAULTS = {'iterations': 10, 'clock_every': 16}
+RUN_DEFAULTS = {'iterations': 10, 'clock_every': 16, 'step_timeout': 10.0}
 
 
 def _cli_error(capsys, argv):
@@ -118,7 +118,7 @@ def _same_concept(a: Param, b: Param):
 
 def test_one_name_one_concept_one_default_across_the_specs():
     """Walk every spec: a name shared by scripts/run, a node and the launch file is one
-    concept (the same type, unit, range, choices) with one default (but scripts/run's two
+    concept (the same type, unit, range, choices) with one default (but scripts/run's three
     documented ones); the names that once differed are gone."""
     specs = {'scripts/run': RUN, 'launch': LAUNCH, **NODES}
     by_name = {}

@@ -24,7 +24,8 @@ def dds_profiles():
 
 PHASES = ('learn', 'alone', 'team')     # learning, then the end protocol's two tests
 STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
-LOCKSTEP_WAIT = 2.0  # [wall s] a robot holds a reading for relative positions / bests
+LOCKSTEP_WAIT = 5.0  # [wall s] a robot holds a reading for relative positions / bests
+                     # (less than the default step_timeout: the robot gives up first)
 
 
 def state_dir(out):

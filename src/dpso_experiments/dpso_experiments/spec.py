@@ -49,7 +49,10 @@ SPEC = Spec(
                                                               'and with the team'),
     OCCLUSION, relpos.RELPOS_MAX_RANGE, relpos.RELPOS_RANGE_NOISE,
     sim.IR_MODEL, sim.BUMPER_RADIUS, SYNC_SPREAD, sim.MODE, sim.REALTIME_FACTOR,
-    sim.STEP_TIMEOUT,
+    # scripts/run's own choice: a late robot (a loaded machine) is waited for, not driven as
+    # stopped, which would make the run another than its seed's; a dead child is the
+    # supervisor's (on_child_exit) and a restarted robot is sent its reading again
+    sim.STEP_TIMEOUT.but(default=10.0),
     Param('on_child_exit', str, 'stop', 'a child process that dies: stop the run (summary.json '
           '"status": "child failed: ..."; scripts/run exits with code 3), or restart it (a '
           'robot resumes from its checkpoint; arena_sim and relpos_emulator start again; '
