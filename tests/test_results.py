@@ -136,3 +136,41 @@ def test_the_lockstep_holds_until_a_node_counts_a_break(tmp_path):
     assert LockstepLog(run_nodes.lockstep_path(str(tmp_path), 'arena_sim')).counts == \
         {'silenced': 2}                                                # a restart goes on
     assert RunResults(str(tmp_path), _opts(mode='realtime')).lockstep() is None
+
+
+def test_a_phase_that_hears_nothing_from_the_swarm_ends_instead_of_waiting(monkeypatch):
+    """phases.watch: SILENCE s without a message ends the phase (Silent, a TimeoutError:
+    exit code 4) rather than leaving the run to its timeout; messages keep it going."""
+    monkeypatch.setattr(phases, 'SILENCE', 0.3)
+    monkeypatch.setattr(phases, 'CHECK_PERIOD', 0.01)
+
+    class Phase:
+        checks = 0
+
+        def done(self):
+            return self.checks >= 60
+
+        def progress(self):
+            pass
+
+        def close(self):
+            pass
+
+    def run(talking):
+        mon, ph = SimpleNamespace(callbacks=0), Phase()
+
+        def spin_once(timeout_sec):
+            if talking and timeout_sec:     # one message per wait, none while draining
+                mon.callbacks += 1
+            time.sleep(min(timeout_sec, 0.01))
+
+        def check():
+            ph.checks += 1
+        t0 = time.monotonic()
+        phases.watch(SimpleNamespace(spin_once=spin_once), mon, ph, check)
+        return time.monotonic() - t0
+
+    assert run(True) > 0.3                  # 60 checks, longer than SILENCE: never silent
+    with pytest.raises(phases.Silent, match='heard nothing from the robots for 0.3 s'):
+        run(False)
+    assert issubclass(phases.Silent, TimeoutError)

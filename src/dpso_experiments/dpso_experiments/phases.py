@@ -13,6 +13,12 @@ LAST_BESTS_GRACE = 5.0   # [s] of wall time to wait for the last iteration's bes
 CHECK_PERIOD = 0.1   # [s] of wall time between checks of progress, children and the end
 SHOW_EVERY = 0.5     # [s] of wall time between progress updates
 LINE_EVERY = 10.0    # [s] of wall time between progress lines (no terminal: a launch log)
+SILENCE = 120.0      # [s] of wall time without a message from the swarm that ends a phase
+
+
+class Silent(TimeoutError):
+    """The monitor heard nothing from the robots for SILENCE s: a run that would otherwise wait
+    for its timeout (robots that cannot reach the monitor: discovery or transport)."""
 
 
 class LineBar:
@@ -104,8 +110,10 @@ class Phase:
 
 def watch(executor, monitor, phase, check):
     """Spin the monitor until the phase is done, showing its progress; check() (called every
-    CHECK_PERIOD) raises to end the phase early (interrupted, timed out, a child failed)."""
+    CHECK_PERIOD) raises to end the phase early (interrupted, timed out, a child failed); Silent
+    where SILENCE s pass without a message (status, evaluation, best) from the swarm."""
     shown, checked = 0.0, 0.0
+    heard, heard_at = monitor.callbacks, time.monotonic()
     while True:
         # messages (true poses every control step) one by one; everything else at most
         # every CHECK_PERIOD, so watching costs the lockstep next to nothing
@@ -121,6 +129,12 @@ def watch(executor, monitor, phase, check):
         if phase.done():
             phase.close()
             return
+        if monitor.callbacks != heard:
+            heard, heard_at = monitor.callbacks, checked
+        elif checked - heard_at > SILENCE:
+            raise Silent(f'heard nothing from the robots for {SILENCE:g} s (their messages do '
+                         'not reach this process: DDS discovery or transport; the nodes\' logs '
+                         'say whether they run)')
         if time.monotonic() - shown > SHOW_EVERY:
             phase.progress()
             shown = time.monotonic()

@@ -1,17 +1,23 @@
 """Removes Fast DDS shared-memory files left in /dev/shm by processes that were killed.
 
-A live Fast DDS participant holds a lock on each of its segments' `<name>_el` file; a file
-whose lock can be taken belongs to a dead process (the rule of Fast DDS's own `fastdds shm
-clean`). Files of live processes are never touched.
+A live Fast DDS participant holds a lock on each of its segments' and ports' `<name>_el` file;
+a file whose lock can be taken belongs to a dead process (the rule of Fast DDS's own `fastdds
+shm clean`), unless it is young: a participant creates the file before it locks it, and a
+cleaner that came in between (another run starting at the same moment) would delete the port
+it goes on listening on, so that it never hears anything again. Files of live processes are
+never touched.
 """
 import fcntl
 import os
+import time
 
 SHM = '/dev/shm'
+MIN_AGE = 60.0      # [s] a lock file younger than this is left alone, free or not
 
 
-def clean_stale_fastdds_shm(shm_dir=SHM):
-    """Returns the number of stale segments removed."""
+def clean_stale_fastdds_shm(shm_dir=SHM, min_age=MIN_AGE, now=None):
+    """Returns the number of stale segments and ports removed."""
+    now = time.time() if now is None else now
     try:
         names = os.listdir(shm_dir)
     except OSError:
@@ -22,6 +28,8 @@ def clean_stale_fastdds_shm(shm_dir=SHM):
             continue
         lock = os.path.join(shm_dir, f)
         try:
+            if now - os.stat(lock).st_mtime < min_age:
+                continue                  # perhaps created a moment ago, not yet locked
             fd = os.open(lock, os.O_RDONLY)
         except OSError:
             continue

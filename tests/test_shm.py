@@ -1,0 +1,34 @@
+"""The cleaner of Fast DDS files in /dev/shm (dpso_experiments.shm): only a dead process's,
+never a live or a just-created one's."""
+import fcntl
+import os
+
+from dpso_experiments.shm import clean_stale_fastdds_shm
+
+
+def _segment(d, name, age, now):
+    for f in (name, name + '_el', f'sem.{name}_mutex'):
+        (d / f).write_bytes(b'x')
+        os.utime(d / f, (now - age, now - age))
+
+
+def test_only_old_unlocked_files_go(tmp_path):
+    now = 1e9
+    _segment(tmp_path, 'fastrtps_port7411', 3600, now)      # its process died long ago
+    _segment(tmp_path, 'fastrtps_0123abcd', 3600, now)
+    _segment(tmp_path, 'fastrtps_port7413', 5, now)          # just created, not yet locked
+    _segment(tmp_path, 'fastrtps_port7415', 3600, now)       # a live process holds its lock
+    held = os.open(tmp_path / 'fastrtps_port7415_el', os.O_RDONLY)
+    fcntl.flock(held, fcntl.LOCK_SH)
+    (tmp_path / 'other_file_el').write_bytes(b'x')           # not Fast DDS's
+    os.utime(tmp_path / 'other_file_el', (now - 3600, now - 3600))
+    try:
+        assert clean_stale_fastdds_shm(str(tmp_path), now=now) == 2
+    finally:
+        os.close(held)
+    assert sorted(os.listdir(tmp_path)) == sorted(
+        ['other_file_el'] + [f for n in ('fastrtps_port7413', 'fastrtps_port7415')
+                             for f in (n, n + '_el', f'sem.{n}_mutex')])
+    assert clean_stale_fastdds_shm(str(tmp_path), now=now) == 1     # the lock was let go
+    assert clean_stale_fastdds_shm(str(tmp_path), now=now + 3600) == 1   # grown old
+    assert os.listdir(tmp_path) == ['other_file_el']
