@@ -1,7 +1,8 @@
 """The simulator (its readings, its tap) and the robots (their commands) patch each step's stamp
 and numbers into CDR templates (dpso_common.cdr_patch): the bytes must decode to exactly the
-message serialised the normal way, and be as long. (Not byte-equal: the middleware leaves the alignment padding after a string
-unset, so even two serialisations of one message can differ there.)"""
+message serialised the normal way, and be as long. (Not byte-equal: the middleware leaves the
+alignment padding after a string unset, so even two serialisations of one message can differ
+there.)"""
 import array
 import struct
 

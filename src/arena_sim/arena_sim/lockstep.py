@@ -6,7 +6,8 @@ Lockstep: the world goes from step k to k+1 as soon as every active, live robot 
 step k's readings with a command stamped with step k's stamp. A robot that has not answered after
 `step_timeout` wall seconds is marked silent (treated as stopped, no longer waited for) until it
 commands again; before that, every `owed_republish` s, the robots still owed get their readings
-again (a reading lost on the way, a robot restarted since it went out: they answer it then). Before the start, step 0 is re-published every `startup_republish` s until every
+again (a reading lost on the way, a robot restarted since it went out: they answer it then).
+Before the start, step 0 is re-published every `startup_republish` s until every
 active robot has answered, or `startup_timeout` passes (the missing ones start silent). When no
 active robot is live the world pauses and re-publishes every `paused_republish` s.
 Realtime: the world starts as in lockstep, then steps on a timer; a robot whose last command is

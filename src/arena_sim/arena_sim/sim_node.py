@@ -127,7 +127,7 @@ class ArenaSim(Node):
         n = self.n
         self.cmd = np.zeros((n, 2))                 # latest wheel command [m/s]
         self.invalid_commands = 0
-        self.reminders = 0                          # readings re-sent to robots still owed
+        self.readings_resent = 0                    # to robots still owed a step's answer
         self.pending_teleports = set()
         self.pending_obstacles = []                 # (stamp ns, layout), in stamp order
         # non_finite_cmd_vel, future_cmd_vel (stale commands are counted apart: they are normal
@@ -158,7 +158,7 @@ class ArenaSim(Node):
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'arena_sim', 'arena_sim', self.rejections.counts, self.rejections.write_errors,
             dict(step=self.world.step_count, invalid_commands=self.invalid_commands,
-                 readings_resent=self.reminders,
+                 readings_resent=self.readings_resent,
                  **{f'lockstep_{k}': v for k, v in self.breaks.counts.items()}))])
 
         self.ir_pubs, self.js_pubs = [], []
@@ -444,7 +444,7 @@ class ArenaSim(Node):
         if t.republish:
             self.republish_readings()
         if t.remind:
-            self.reminders += len(t.remind)
+            self.readings_resent += len(t.remind)
             self.republish_readings(t.remind)
         if t.silenced:
             if self.mode == 'lockstep':

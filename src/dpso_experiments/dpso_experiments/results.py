@@ -8,6 +8,7 @@ import json
 import os
 import time
 
+from dpso_common.rejections import LockstepLog
 from dpso_robot.agent import selection_means
 
 from . import pose_log, protocol, run_nodes, trajectories
@@ -139,13 +140,9 @@ class RunResults:
             return None
         out = dict.fromkeys(('silenced', 'started_without', 'wait_timed_out'), 0)
         for name in ['arena_sim'] + [f'robot_{r}' for r in range(self.o['robots'])]:
-            try:
-                with open(run_nodes.lockstep_path(self.out, name)) as f:
-                    counts = json.load(f)['lockstep']
-                for k, v in counts.items():
-                    out[str(k)] = out.get(str(k), 0) + int(v)
-            except (OSError, ValueError, KeyError, TypeError, AttributeError):
-                pass        # no file: nothing counted (a file is written once there is)
+            # no file or a broken one: nothing counted (a node writes it once it counts)
+            for k, v in LockstepLog(run_nodes.lockstep_path(self.out, name)).counts.items():
+                out[k] = out.get(k, 0) + v
         return dict(held=not any(out.values()), **out)
 
     def lockstep_warning(self):
