@@ -369,3 +369,23 @@ def test_beyond_the_paper_at_two_iterations(name, tmp_path):
         assert 0.0 < r['final']['team_mean'] <= 1.0
     for f in OUTPUTS[name]:
         assert (tmp_path / f).stat().st_size > 0
+
+
+@pytest.mark.parametrize('condition, experiment, paper_hours', [
+    ('sim_swarm100_lbest', 'swarm-size', 0.0),    # beyond the paper: not in its figures' hours
+    ('real_lbest', 'real-robot', 10.0),           # 20 runs of 1 cpu h on 2 cores
+])
+def test_campaign_bench_hours(condition, experiment, paper_hours):
+    """scripts/bench campaign's sums: runs x cost per run over the cores, per experiment, for the
+    paper's own figures and for everything; the last line is the issue's figure."""
+    from dpso_experiments.bench_campaign import report
+    from dpso_experiments.campaign import EXPERIMENTS, is_real
+    cost = {c: 3600.0 if c == condition else 0.0 for c in EXPERIMENTS['all']}
+    lines = report(cost, {c: 1 for c in cost}, 100, 20, 2, 1.0)
+    want = (20 if is_real(condition) else 100) / 2
+    value = {ln.split(':')[0]: float(ln.split(':')[1].split()[0]) for ln in lines}
+    assert lines[-1] == f'paper_campaign_wall_hours: {want:.2f} h'
+    assert value['paper_campaign_cpu_hours'] == 2 * want
+    assert value[f'experiment {experiment}'] == want
+    assert value['paper_figures_wall_hours'] == paper_hours
+    assert value['experiment team-size'] == 0.0

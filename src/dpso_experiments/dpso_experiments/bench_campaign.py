@@ -3,10 +3,12 @@
 Times a representative slice over all cores: for every condition of `scripts/experiment all`,
 one batch of seeds as the campaign simulates them together (campaign.batch_size, engine.run_batch)
 with the full protocol's parts at reduced length: learning with `--iterations` iterations (the
-selection's 5 repeats are evaluations like these), and the final tests alone and with ten robots at `--test-repeats`
-repeats. Each part's CPU time per run is scaled to the paper's length (cost grows with the
-number of evaluations: particles x (1 + 2 x 50 + 5) per robot, and 40 test repeats), summed
-over 100 runs per simulated condition and 20 per real-robot-style one, and divided by the cores.
+selection's 5 repeats are evaluations like these), and the final tests alone and with ten robots
+at `--test-repeats` repeats. Each part's CPU time per run is scaled to the paper's length (cost
+grows with the number of evaluations: particles x (1 + 2 x 50 + 5) per robot, and 40 test
+repeats), summed over 100 runs per simulated condition and 20 per real-robot-style one, and
+divided by the cores. Also printed: what each experiment would take alone, and the experiments of
+the paper's own figures together (all but those beyond the paper, campaign.BEYOND_PAPER).
 The LAST line is exactly ``paper_campaign_wall_hours: <value> h``.
 """
 import argparse
@@ -19,7 +21,7 @@ from arena_sim import kernels
 from dpso_common import seeds
 
 from .bench_engine import world_rate
-from .campaign import EXPERIMENTS, batch_size, is_real, run_config
+from .campaign import BEYOND_PAPER, EXPERIMENTS, ORDER, batch_size, is_real, run_config
 from .engine import evaluate_fixed_batch, run_batch
 
 PAPER = dict(iterations=50, eval_seconds=30.0, shuffle_seconds=3.0, select_repeats=5,
@@ -52,6 +54,29 @@ def _slice(args):
     return condition, learn * scale_learn + final * PAPER['final_test_repeats'] / test_repeats
 
 
+def report(cost, n_of, runs, real_runs, jobs, wall):
+    """The bench's lines from each condition's CPU seconds per paper-sized run (cost) and the
+    batch it was timed in (n_of); the last is paper_campaign_wall_hours."""
+    n = {c: real_runs if is_real(c) else runs for c in cost}
+
+    def hours(cs):
+        return sum(n[c] * cost[c] for c in cs) / 3600
+
+    lines = [f'{c}: {cost[c]:.2f} cpu s per paper-sized run (batches of {n_of[c]}) x {n[c]} runs'
+             for c in EXPERIMENTS['all']]
+    lines.append(f'slice: {len(cost)} conditions in {wall:.0f} s wall on {jobs} process(es)')
+    for k in ORDER:       # a condition of several experiments counts in each
+        lines.append(f'experiment {k}: {hours(EXPERIMENTS[k]) / jobs:.2f} h wall alone '
+                     f'({len(EXPERIMENTS[k])} conditions)')
+    paper = {c for k in ORDER if k not in BEYOND_PAPER for c in EXPERIMENTS[k]}
+    lines.append(f'paper_figures_wall_hours: {hours(paper) / jobs:.2f} h ({len(paper)} conditions:'
+                 f' every experiment but {", ".join(BEYOND_PAPER)}, which go beyond the paper)')
+    total = hours(EXPERIMENTS['all'])
+    lines.append(f'paper_campaign_cpu_hours: {total:.2f} h')
+    lines.append(f'paper_campaign_wall_hours: {total / jobs:.2f} h')
+    return lines
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--iterations', type=int, default=4, help='learning iterations in the slice')
@@ -72,14 +97,8 @@ def main(argv=None):
     with ProcessPoolExecutor(max_workers=a.jobs, initializer=kernels.load) as ex:
         cost = dict(ex.map(_slice, tasks))
     wall = time.perf_counter() - t0
-    total = 0.0
-    for c in conds:
-        n = a.real_runs if is_real(c) else a.runs
-        total += n * cost[c]
-        print(f'{c}: {cost[c]:.2f} cpu s per paper-sized run (batches of {n_of[c]}) x {n} runs')
-    print(f'slice: {len(conds)} conditions in {wall:.0f} s wall on {a.jobs} process(es)')
-    print(f'paper_campaign_cpu_hours: {total / 3600:.2f} h')
-    print(f'paper_campaign_wall_hours: {total / a.jobs / 3600:.2f} h')
+    for line in report(cost, n_of, a.runs, a.real_runs, a.jobs, wall):
+        print(line)
 
 
 if __name__ == '__main__':

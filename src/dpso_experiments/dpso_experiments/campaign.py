@@ -115,6 +115,7 @@ EXPERIMENTS = {
 ORDER = ['team-size', 'neighborhoods', 'comm-range', 'swarm-mean', 'diversity', 'neighbours',
          'real-robot', 'shuffle', 'swarm-size',
          'continuous']
+BEYOND_PAPER = ('shuffle', 'swarm-size', 'continuous')     # Sec. 7's questions, not its figures
 EXPERIMENTS['all'] = sorted({c for k in ORDER for c in EXPERIMENTS[k]})
 
 def is_real(condition):
