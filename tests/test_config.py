@@ -146,7 +146,7 @@ def test_one_name_one_concept_one_default_across_the_specs():
     assert {'robots', 'particles', 'eval_seconds', 'neighborhood', 'final_select_repeats',
             'final_test_repeats'} <= set(RUN.names()) & set(ROBOT.names())
     assert {'occlusion', 'relpos_max_range', 'relpos_range_noise'} <= set(RELPOS.names())
-    assert {'ir_model', 'bumper_radius', 'mode', 'step_timeout'} <= set(SIM.names())
+    assert {'ir_model', 'bumper_radius', 'mode', 'step_timeout', 'cmd_timeout'} <= set(SIM.names())
     # every launch argument but its own is a node parameter or a run key
     assert set(LAUNCH.names()) - {'sim', 'bag'} <= set(ROBOT.names()) | set(RUN.names())
 
@@ -179,6 +179,19 @@ def test_archived_campaign_runs_still_match_their_conditions():
         cfg = campaign.run_config(cond, stored['config']['seed'], opts)
         assert campaign._same(stored, cfg)
         assert not campaign._same(stored, dataclasses.replace(cfg, radius=cfg.radius + 1))
+
+
+def test_each_mode_has_its_own_timeout():
+    """A lockstep run waits 10 s for a late robot (step_timeout); in real time nobody is waited
+    for and a robot whose commands stopped is driven as stopped after 1 s (cmd_timeout, the
+    driver adapter's concept): one key no longer means both."""
+    from dpso_experiments import run_nodes
+    from driver_adapter.spec import SPEC as ADAPTER
+    for argv, step, cmd in (([], 10.0, 1.0), (['--mode', 'realtime'], 10.0, 1.0),
+                            (['--mode', 'realtime', '--cmd-timeout', '0.3'], 10.0, 0.3)):
+        p = run_nodes.sim_params(run.options(argv), '/tmp/out', 'learn')
+        assert (p['step_timeout'], p['cmd_timeout']) == (step, cmd), argv
+    assert ADAPTER['cmd_timeout'].unit == SIM['cmd_timeout'].unit == 's'
 
 
 def test_every_parameter_a_run_passes_is_declared_by_its_node():

@@ -181,7 +181,7 @@ def test_a_restarted_simulator_gets_the_arena_changes_again(ros_env, processes, 
     import signal
     from run_files import read_json, wait_for
     out, cfg = tmp_path / 'run', tmp_path / 'realtime.yaml'
-    cfg.write_text('mode: realtime\nrealtime_factor: 2.0\nstep_timeout: 1.0\n')
+    cfg.write_text('mode: realtime\nrealtime_factor: 2.0\ncmd_timeout: 1.0\n')
     cmd = [sys.executable, '-m', 'dpso_experiments.run', '--config', str(cfg), '--continuous',
            '--robots', '2', '--particles', '2', '--iterations', '5', '--eval-seconds', '2.0',
            '--shuffle-seconds', '1.0', '--obstacles-at', '1', '--obstacles-move-at', '4',

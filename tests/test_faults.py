@@ -23,7 +23,7 @@ from run_files import counts, read_json, wait_for
 ROBOTS, ITERATIONS, EVAL_S, SEED = 4, 10, 3.0, 11
 # The faulty run goes at 5 x real time (not lockstep, which would finish in seconds) so that
 # the injection and the kills happen while it learns; the clean run is the same in lockstep.
-REALTIME = 'mode: realtime\nrealtime_factor: 5.0\nstep_timeout: 1.0\n'
+REALTIME = 'mode: realtime\nrealtime_factor: 5.0\ncmd_timeout: 1.0\n'
 ROUNDS = 12     # injector rounds: 12 x 104 = 1248 messages published, about 3,100 received
 
 

@@ -69,7 +69,8 @@ def test_nobody_live_pauses_the_world_and_reminds_everyone():
 
 
 def test_realtime_silences_robots_whose_commands_stopped():
-    lk = Lockstep(2, step_timeout=1.0, startup_timeout=60.0, now=0.0, started=True)
+    lk = Lockstep(2, step_timeout=10.0, startup_timeout=60.0, now=0.0, started=True,
+                  cmd_timeout=1.0)                   # realtime: step_timeout plays no part
     lk.realtime_command(0, 0.5)
     assert lk.realtime_silenced(1.2) == [1]          # robot 1 never commanded
     assert lk.realtime_silenced(1.6) == [0]

@@ -11,7 +11,7 @@ def test_staggered_robots_in_real_time_still_exchange(ros_env, tmp_path):
     cfg = tmp_path / 'run.yaml'
     # robot r starts learning 0.6 r s after robot 0 (parameter start_time): the first and the
     # last are 1.8 s apart, as robots that were switched on by hand would be
-    cfg.write_text('mode: realtime\nrealtime_factor: 1.0\nstagger: 0.6\nstep_timeout: 5.0\n')
+    cfg.write_text('mode: realtime\nrealtime_factor: 1.0\nstagger: 0.6\ncmd_timeout: 5.0\n')
     out = tmp_path / 'out'
     cmd = [sys.executable, '-m', 'dpso_experiments.run', '--config', str(cfg),
            '--robots', str(ROBOTS), '--particles', str(ROBOTS), '--iterations', '2',

@@ -13,7 +13,7 @@ from run_files import counts, read_json, wait_for
 ROBOTS, ITERATIONS, EVAL_S, SEED, ROUNDS = 4, 6, 2.0, 3, 3
 SELECT, TESTS = 1, 2
 # 2 x real time: learning lasts about 35 s of wall time, long enough for the flood
-CONFIG = (f'mode: realtime\nrealtime_factor: 2.0\nstep_timeout: 1.0\n'
+CONFIG = (f'mode: realtime\nrealtime_factor: 2.0\ncmd_timeout: 1.0\n'
           f'final_select_repeats: {SELECT}\nfinal_test_repeats: {TESTS}\n')
 FORGED = 7.25
 

@@ -11,7 +11,7 @@ Before the start, step 0 is re-published every `startup_republish` s until every
 active robot has answered, or `startup_timeout` passes (the missing ones start silent). When no
 active robot is live the world pauses and re-publishes every `paused_republish` s.
 Realtime: the world starts as in lockstep, then steps on a timer; a robot whose last command is
-older than `step_timeout` is treated as stopped.
+older than `cmd_timeout` is treated as stopped (nobody is waited for: step_timeout plays no part).
 """
 from dataclasses import dataclass, field
 
@@ -31,8 +31,9 @@ class Tick:
 
 class Lockstep:
     def __init__(self, n, step_timeout, startup_timeout, now, startup_republish=0.1,
-                 paused_republish=0.5, owed_republish=0.5, started=False):
+                 paused_republish=0.5, owed_republish=0.5, started=False, cmd_timeout=1.0):
         self.step_timeout, self.startup_timeout = float(step_timeout), float(startup_timeout)
+        self.cmd_timeout = float(cmd_timeout)
         self.startup_republish, self.paused_republish = startup_republish, paused_republish
         self.owed_republish = owed_republish
         self.last_remind = now
@@ -117,7 +118,7 @@ class Lockstep:
         return t
 
     def realtime_silenced(self, now):
-        """Realtime mode: robots whose commands stopped for step_timeout, marked silent now."""
-        silent = (now - self.last_cmd_wall > self.step_timeout) & self.live
+        """Realtime mode: robots whose commands stopped for cmd_timeout, marked silent now."""
+        silent = (now - self.last_cmd_wall > self.cmd_timeout) & self.live
         self.live[silent] = False
         return np.flatnonzero(silent).tolist()

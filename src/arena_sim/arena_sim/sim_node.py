@@ -36,7 +36,7 @@ startup step 0's readings are re-published every 0.1 s until every active robot 
 current readings every 0.5 s until one answers.  Commands stamped with an earlier step are counted
 and ignored (but show that a silent robot is alive again).
 ``realtime``: a wall timer steps every ``control_dt / realtime_factor`` with the latest commands; a
-robot whose last command is older than ``step_timeout`` wall seconds is treated as stopped.  It
+robot whose last command is older than ``cmd_timeout`` wall seconds is treated as stopped.  It
 starts as lockstep does (step 0 re-published until every active robot answered, or
 ``startup_timeout``), so that a robot whose discovery is slow does not start behind the others.
 The protocol itself (who is owed, who is silent, when to step) is ``arena_sim.lockstep``.
@@ -106,6 +106,7 @@ class ArenaSim(Node):
         p = declare(self, SPEC)
         self.n, self.mode = p['robots'], p['mode']
         self.step_timeout, self.startup_timeout = p['step_timeout'], p['startup_timeout']
+        self.cmd_timeout = p['cmd_timeout']
         self.clock_every, self.poses_every = p['clock_every'], p['poses_every']
         self.max_steps, self.log_every = p['max_steps'], p['log_every']
         self.wait_for_recorder = p['wait_for_recorder']
@@ -212,7 +213,7 @@ class ArenaSim(Node):
         self.publish_obstacles()
         self.create_timer(REPUBLISH_PERIOD, self.refresh_listeners)
         self.lock = Lockstep(n, self.step_timeout, self.startup_timeout, time.monotonic(),
-                             STARTUP_REPUBLISH, REPUBLISH_PERIOD)
+                             STARTUP_REPUBLISH, REPUBLISH_PERIOD, cmd_timeout=self.cmd_timeout)
         self.realtime_period = dt / rtf
         # both modes start alike: step 0 re-published until every robot answered it
         what = 'lockstep' if self.mode == 'lockstep' else f'realtime x{rtf:g}'
@@ -459,7 +460,7 @@ class ArenaSim(Node):
     def on_realtime_tick(self):
         self.rejections.maybe_write()
         for i in self.lock.realtime_silenced(time.monotonic()):
-            self.get_logger().warning(f'robot_{i}: no cmd_vel for {self.step_timeout:g} s; '
+            self.get_logger().warning(f'robot_{i}: no cmd_vel for {self.cmd_timeout:g} s; '
                                       'treated as stopped')
         self.advance()
 

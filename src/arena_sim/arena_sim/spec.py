@@ -1,7 +1,7 @@
 """The simulator node's parameters (dpso_common.config), the world's defaults from WorldConfig
 (world.py, the physics' own). Read-only: the node reads them once, at start-up."""
-from dpso_common.config import (CONTROL_DT, FINAL_TEST, REJECTIONS_FILE, ROBOTS, SEED, Param,
-                                Spec)
+from dpso_common.config import (CMD_TIMEOUT, CONTROL_DT, FINAL_TEST, REJECTIONS_FILE, ROBOTS,
+                                SEED, Param, Spec)
 
 from .sensors import IR_MODELS
 from .world import WorldConfig
@@ -17,8 +17,11 @@ MODE = Param('mode', str, 'lockstep', "'lockstep': step when every live robot an
              choices=('lockstep', 'realtime'))
 REALTIME_FACTOR = Param('realtime_factor', float, 1.0, 'realtime mode: sim s per wall s',
                         lo=0.01, hi=1000.0)
-STEP_TIMEOUT = Param('step_timeout', float, 1.0, 'wall time a step waits for a silent robot '
-                     'before treating it as stopped', 's', lo=0.001, hi=3600.0)
+STEP_TIMEOUT = Param('step_timeout', float, 1.0, 'lockstep mode: wall time a step waits for a '
+                     'late robot before treating it as stopped', 's', lo=0.001, hi=3600.0)
+# the node's default is the 1 s step_timeout had in realtime mode before it got its own key
+CMD_TIMEOUT = CMD_TIMEOUT.but(default=1.0, help='realtime mode: a robot whose latest cmd_vel is '
+                              'older than this (wall time) is driven as stopped')
 CLOCK_EVERY = Param('clock_every', int, 1, 'publish /clock every N steps', lo=1, hi=100000)
 
 SPEC = Spec(
@@ -31,7 +34,7 @@ SPEC = Spec(
     Param('ir_noise', float, _W.ir_noise, 'IR noise amplitude at max range', lo=0.0, hi=1.0),
     CONTROL_DT,
     Param('substeps', int, _W.substeps, 'physics substeps per control step', lo=1, hi=1000),
-    IR_MODEL, BUMPER_RADIUS, MODE, REALTIME_FACTOR, STEP_TIMEOUT,
+    IR_MODEL, BUMPER_RADIUS, MODE, REALTIME_FACTOR, STEP_TIMEOUT, CMD_TIMEOUT,
     Param('startup_timeout', float, 60.0, 'wall time to wait for all robots before starting '
           'anyway', 's', lo=0.0, hi=86400.0),
     CLOCK_EVERY,

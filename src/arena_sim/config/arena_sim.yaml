@@ -14,6 +14,7 @@ arena_sim:
     mode: lockstep          # 'lockstep' (step when every live robot answered) | 'realtime'
     realtime_factor: 1.0    # realtime mode: sim s per wall s
     step_timeout: 1.0       # wall s a lockstep step waits for a silent robot
+    cmd_timeout: 1.0        # realtime: wall s without cmd_vel before a robot is driven as stopped
     startup_timeout: 60.0   # wall s to wait for all robots before starting anyway
     clock_every: 1          # publish /clock every N steps
     poses_every: 1          # publish /arena_sim/true_poses every N steps

@@ -181,5 +181,9 @@ RELPOS_RATE = Param('relpos_rate', float, 15.0,
                     'Hz', lo=0.001, hi=1000.0)
 OCCLUSION = Param('occlusion', bool, False, 'third robots block the relative-positioning line '
                   'of sight (off: the simulated conditions; on: the real board)')
+# what drives a robot whose commands stopped: the driver adapter sends its driver a zero Twist,
+# the realtime simulator drives it as stopped (the lockstep simulator waits: step_timeout)
+CMD_TIMEOUT = Param('cmd_timeout', float, 0.5, 'no cmd_vel for this long (wall time): the robot '
+                    'is driven as stopped', 's', lo=0.01, hi=60.0)
 REJECTIONS_FILE = Param('rejections_file', str, '',
                         'JSON file of rejected input counts per reason ("" = none)')

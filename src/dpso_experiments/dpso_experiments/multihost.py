@@ -30,7 +30,8 @@ class Scenario:
     neighborhood: str = 'model_a'          # the robots read relative positions: emulator runs
     seed: int = 5
     mode: str = 'realtime'                 # scripts/run --mode (deployment: real time)
-    step_timeout: float = 1.0              # a robot cut off is driven as stopped after 1 s
+    step_timeout: float = 1.0              # lockstep: a robot cut off is driven as stopped
+    cmd_timeout: float = 1.0               # realtime: the same, after 1 s without commands
     # [bit/s] per host (a host not named: no limit); tbf bucket and queue [bytes]
     rates: dict = field(default_factory=dict)
     # [bit/s] per host from the end of the first evaluation on (congestion while learning)
@@ -147,7 +148,7 @@ def run(scn, out, env, tag):
             '--eval-seconds', str(scn.eval_seconds), '--shuffle-seconds',
             str(scn.shuffle_seconds), '--neighborhood', scn.neighborhood, '--seed',
             str(scn.seed), '--skip-final', '--mode', scn.mode, '--realtime-factor', '1',
-            '--step-timeout', str(scn.step_timeout),
+            '--step-timeout', str(scn.step_timeout), '--cmd-timeout', str(scn.cmd_timeout),
             '--timeout', str(scn.timeout), '--prefix', net.prefix_template(), '--out', out]
         t0 = time.monotonic()
         stop = threading.Event()

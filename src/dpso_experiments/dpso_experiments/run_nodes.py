@@ -84,6 +84,7 @@ def sim_params(o, out, phase):
     p = dict(robots=phase_robots(o, phase), seed=o['seed'], mode=o['mode'],
              realtime_factor=o['realtime_factor'], ir_model=o['ir_model'],
              bumper_radius=o['bumper_radius'], step_timeout=o['step_timeout'],
+             cmd_timeout=o['cmd_timeout'],
              clock_every=o['clock_every'], wait_for_recorder=o['record'],
              wait_for_obstacles=len(arena_plan(o)) if phase == 'learn' else 0,
              pose_log=pose_path(out, phase),

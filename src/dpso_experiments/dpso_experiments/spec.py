@@ -53,6 +53,8 @@ SPEC = Spec(
     # stopped, which would make the run another than its seed's; a dead child is the
     # supervisor's (on_child_exit) and a restarted robot is sent its reading again
     sim.STEP_TIMEOUT.but(default=10.0),
+    # realtime mode: a robot whose commands stopped is driven as stopped after the node's 1 s
+    sim.CMD_TIMEOUT,
     Param('on_child_exit', str, 'stop', 'a child process that dies: stop the run (summary.json '
           '"status": "child failed: ..."; scripts/run exits with code 3), or restart it (a '
           'robot resumes from its checkpoint; arena_sim and relpos_emulator start again; '

@@ -1,7 +1,7 @@
 """The driver adapter's parameters (dpso_common.config). Read-only: the node reads them once, at
 start-up. check() holds the rules between them."""
 from dpso_common import khepera
-from dpso_common.config import CONTROL_DT, REJECTIONS_FILE, ConfigError, Param, Spec
+from dpso_common.config import CMD_TIMEOUT, CONTROL_DT, REJECTIONS_FILE, ConfigError, Param, Spec
 
 from .convert import WHEEL_JOINTS
 
@@ -18,8 +18,8 @@ SPEC = Spec(
           "the left wheel's joint name in the driver's JointState"),
     Param('right_wheel_joint', str, WHEEL_JOINTS[1],
           "the right wheel's joint name in the driver's JointState"),
-    Param('cmd_timeout', float, 0.5, 'no cmd_vel for this long: a zero Twist (motors stop), '
-          'repeated as long', 's', lo=0.01, hi=60.0),
+    CMD_TIMEOUT.but(help='no cmd_vel for this long: a zero Twist (motors stop), repeated as '
+                    'long'),
     Param('step_timeout', float, 0.05, 'a step waits this long for its missing sensors before '
           'it goes out', 's', lo=0.001, hi=10.0),
     Param('stamp_tolerance', float, 0.0, 'readings whose stamps differ by at most this much '
