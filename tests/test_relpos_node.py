@@ -135,7 +135,7 @@ def test_rate_is_15_hz_of_sim_time(processes, feeder_factory, tmp_path):
     assert relpos.poll() is None
     lo, hi = 2 * 10**9, 14 * 10**9                  # count over 12 sim seconds
     for i in range(4):
-        stamps = sorted(stamp_ns(m) for m in f.got[i])
+        stamps = sorted({stamp_ns(m) for m in f.got[i]})   # a stalled feed: a round again
         n = sum(lo <= s < hi for s in stamps)
         assert abs(n - 15 * 12) <= 12, (i, n)       # 15 +- 1 per sim second
         assert all(s % DT_NS == 0 for s in stamps), 'stamp is not a poses stamp'
@@ -192,9 +192,50 @@ def test_malformed_poses_do_not_kill_the_node(processes, feeder_factory, tmp_pat
     m.ids, m.x = [0, 0], [1.0, 2.0]
     f.pub.publish(m)                                   # duplicate ids
     time.sleep(0.5)
-    assert all(len(g) == 0 for g in f.got), 'malformed poses produced measurements'
+    # (the warm-up's last round may come again: no valid poses came since)
+    assert not any(stamp_ns(m) in (0, 10**9) for g in f.got for m in g), \
+        'malformed poses produced measurements'
     feed(f, 50, good, first=20)
     time.sleep(0.5)
     assert relpos.poll() is None, (tmp_path / 'relpos.log').read_text()[-2000:]
     assert len(f.got[0]) >= 40 and len(f.got[1]) >= 40
     assert 'rejected' in (tmp_path / 'relpos.log').read_text()
+
+
+def test_resend_only_while_no_poses_come():
+    from relpos_emulator.resend import Resend
+    r = Resend(0.5, now=0.0)
+    assert not r.due(0.4)
+    r.poses(0.4)
+    assert not r.due(0.8)                    # poses 0.4 s ago: the world moves
+    assert r.due(0.9) and not r.due(1.3)     # then every period while none come
+    assert r.due(1.5)
+    r.poses(1.6)
+    assert not r.due(2.0) and r.due(2.2)
+
+
+def test_a_stalled_world_gets_the_latest_round_again(processes, feeder_factory, tmp_path):
+    """In lockstep the world stands still while a robot waits for the round due at its segment
+    end; sent best effort, that round may be lost. While no poses come the node sends its latest
+    round again, the same measurement (no new draw); while they come, every round goes once."""
+    start_relpos(processes, tmp_path, robots=2, seed=6, relpos_range_noise=0.1)
+    f = feeder_factory(2)
+    f.wait_connected()
+    good = [(1.0, 1.0, 0.0), (2.0, 1.0, 0.0)]
+    f.warm_up(good)
+    feed(f, 6, good)                         # rounds at steps 1 to 6; the world then waits
+    time.sleep(1.3)
+    last = 6 * DT_NS
+    for got in f.got:
+        at = [m for m in got if stamp_ns(m) == last]
+        assert len(at) >= 2, [stamp_ns(m) for m in got]
+        assert all(list(m.ranges) == list(at[0].ranges) and
+                   list(m.bearings) == list(at[0].bearings) for m in at)
+        assert len({stamp_ns(m) for m in got}) == len([m for m in got if stamp_ns(m) != last]) + 1
+    for g in f.got:
+        g.clear()
+    feed(f, 3, good, first=7)                # the world moves on: new rounds, each once
+    time.sleep(0.3)
+    for got in f.got:
+        stamps = [stamp_ns(m) for m in got]
+        assert stamps and min(stamps) > last and len(set(stamps)) == len(stamps), stamps

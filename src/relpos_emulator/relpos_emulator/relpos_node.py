@@ -6,7 +6,9 @@ simulator publishes it) and, at ``relpos_rate`` Hz of SIM time, runs one measure
 ``robot_<i>/relative_positions`` (dpso_interfaces/RelativePositions, sensor-data QoS), stamped
 with the poses' stamp, to the robots that someone subscribes to (checked every 0.5 wall s; lbest
 robots do not). Every round is measured all the same, so the noise streams do not depend on who
-listens.
+listens. When no poses have come for 0.5 wall s (the world waits for someone), the latest round's
+messages go out again every 0.5 s (``resend.py``: a lost one would otherwise hold a lockstep
+robot at its segment end until its ``lockstep_wait`` ran out); no new round is measured for it.
 
 Timing: rounds are due at sim times ``k / relpos_rate``; the first poses message whose stamp
 reaches or passes a due time is measured (one round, even if several were due, e.g. when
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import array
 import math
+import time
 
 import numpy as np
 from dpso_common import diagnostics, seeds
@@ -36,6 +39,7 @@ from dpso_interfaces.msg import RelativePositions, TruePoses
 
 
 from .model import RelPosConfig, measure
+from .resend import Resend
 from .spec import SPEC
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -43,6 +47,7 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # loses no step (a lost step is a lost relative-positioning round)
 POSES_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LISTENERS_PERIOD = 0.5    # wall s between checks of who subscribes
+RESEND_PERIOD = 0.5       # wall s without poses after which the latest round goes out again
 
 
 class BadPoses(ValueError):
@@ -87,20 +92,31 @@ class RelPosEmulator(Node):
         self.last_stamp_ns = None
         self.rejected = 0
         self.rounds = 0
+        self.sent = []                  # (robot id, message) of the latest round
+        self.resend = Resend(RESEND_PERIOD, time.monotonic())
+        self.rounds_resent = 0
         self.pubs = [self.create_publisher(RelativePositions, f'robot_{i}/relative_positions',
                                            qos_profile_sensor_data) for i in range(self.n)]
         self.frames = [f'robot_{i}/base_link' for i in range(self.n)]
         self.create_subscription(TruePoses, '/arena_sim/true_poses', self.on_poses, POSES_QOS)
         self.listened = [True] * self.n
-        self.create_timer(LISTENERS_PERIOD, self.refresh_listeners,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(LISTENERS_PERIOD, self.refresh_listeners, clock=steady)
+        self.create_timer(RESEND_PERIOD / 5, self.on_resend_timer, clock=steady)
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'relpos_emulator', 'relpos_emulator', self.rejections.counts,
-            self.rejections.write_errors, dict(rounds=self.rounds))])
+            self.rejections.write_errors, dict(rounds=self.rounds,
+                                               rounds_resent=self.rounds_resent))])
         self.get_logger().info(f'{self.n} robots, {self.rate:g} Hz of sim time')
 
     def refresh_listeners(self):
         self.listened = [p.get_subscription_count() > 0 for p in self.pubs]
+
+    def on_resend_timer(self):
+        if self.sent and self.resend.due(time.monotonic()):
+            self.rounds_resent += 1
+            for i, m in self.sent:
+                self.pubs[i].publish(m)
 
     def reject(self, why, reason='poses_malformed'):
         self.rejected += 1
@@ -115,10 +131,12 @@ class RelPosEmulator(Node):
         except (ValueError, TypeError) as e:
             self.reject(str(e), getattr(e, 'reason', 'poses_malformed'))
             return
+        self.resend.poses(time.monotonic())
         t_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         if self.last_stamp_ns is not None and t_ns < self.last_stamp_ns:
             self.get_logger().info('sim time went backwards: measurement schedule restarted')
             self.last_round = None
+            self.sent = []              # the old time base's round is no one's any more
         self.last_stamp_ns = t_ns
         k = math.floor(t_ns / self.period_ns + 1e-9)
         if self.last_round is not None and k <= self.last_round:
@@ -126,6 +144,7 @@ class RelPosEmulator(Node):
         self.last_round = k
         self.rounds += 1
         rows = measure(poses, self.cfg, self.rng, active)
+        self.sent = []
         for m in rows:
             obs = int(ids[m.observer])
             if obs >= self.n:
@@ -143,6 +162,7 @@ class RelPosEmulator(Node):
             out.ranges = array.array('f', m.ranges.astype(np.float32).tobytes())
             out.bearings = array.array('f', m.bearings.astype(np.float32).tobytes())
             self.pubs[obs].publish(out)
+            self.sent.append((obs, out))
 
 
 def main(args=None):
