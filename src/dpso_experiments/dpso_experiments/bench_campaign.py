@@ -97,6 +97,9 @@ def main(argv=None):
     with ProcessPoolExecutor(max_workers=a.jobs, initializer=kernels.load) as ex:
         cost = dict(ex.map(_slice, tasks))
     wall = time.perf_counter() - t0
+    wr2 = world_rate(32, seconds=2.0)
+    print(f'world_only_realtime_factor_after: {wr2 * 0.064:.0f} x per core (after the slice: the '
+          "machine's speed drifts)")
     for line in report(cost, n_of, a.runs, a.real_runs, a.jobs, wall):
         print(line)
 

@@ -4,8 +4,8 @@ The campaign runs many learning runs of one condition together (engine.run_batch
 space per run, everything else vectorised across runs), so the figure is the per-core throughput
 of that: simulated seconds of 10-robot, 50-iteration learning runs (the paper's setup, learning
 only) per wall second, with --batch runs at once. Also printed, measured in the same process:
-the bare world (Arenas, same batch) and one run alone. The LAST line is exactly
-``engine_realtime_factor: <value> x``.
+the bare world (Arenas, same batch) before and after the batch, and one run alone. The LAST
+line is exactly ``engine_realtime_factor: <value> x``.
 """
 import argparse
 import time
@@ -60,7 +60,11 @@ def main(argv=None):
           f'{a.eval_seconds:g} s evaluations, learning only: sim {sim:.0f} s, wall {wall:.1f} s, '
           f'cpu {cpu:.1f} s')
     print(f'engine_realtime_factor_cpu_time: {sim / cpu:.0f} x')
-    print(f'engine_vs_world_only: {sim / wall / (wr * dt):.2f}')
+    # the machine's speed drifts over the minute the batch takes: the bare world again, and
+    # the ratio to the mean of the two
+    wr2 = world_rate(a.batch)
+    print(f'world_only_realtime_factor_after: {wr2 * dt:.0f} x (the bare world after the batch)')
+    print(f'engine_vs_world_only: {sim / wall / (0.5 * (wr + wr2) * dt):.2f}')
     print(f'engine_realtime_factor: {sim / wall:.0f} x')
 
 
