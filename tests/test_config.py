@@ -194,6 +194,20 @@ def test_each_mode_has_its_own_timeout():
     assert ADAPTER['cmd_timeout'].unit == SIM['cmd_timeout'].unit == 's'
 
 
+def test_lockstep_robots_wait_and_report_as_a_fast_run_needs():
+    """In lockstep a robot holds a segment end for what it needs (lockstep_wait) and sends
+    its periodic status every 64 readings (the monitor verifies each one); in real time it
+    waits for nothing and keeps the node's status period, about once a wall second."""
+    from dpso_experiments import run_nodes
+    for mode, wait, every in (('lockstep', run_nodes.LOCKSTEP_WAIT, 64),
+                              ('realtime', 0.0, ROBOT['status_every'].default)):
+        p = run_nodes.robot_params(run.options(['--mode', mode]), '/tmp/out', 0, 'learn',
+                                   '/tmp/keys')
+        assert (p['lockstep_wait'], p.get('status_every', ROBOT['status_every'].default)) == \
+            (wait, every), mode
+    assert ROBOT['status_every'].default == 16
+
+
 def test_every_parameter_a_run_passes_is_declared_by_its_node():
     """A name a node does not declare is dropped by rclpy without a word: every parameter that
     scripts/run and the launch file (both through run_nodes.py) give arena_sim,

@@ -24,6 +24,10 @@ def dds_profiles():
 
 PHASES = ('learn', 'alone', 'team')     # learning, then the end protocol's two tests
 STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
+# lockstep: a robot's periodic learning status every 64 readings, not the node's 16 (events
+# still send one at once): at 20 x real time 16 readings make 20 statuses a robot a wall
+# second, and the monitor verifies each (0.34-0.36 ms of its CPU a step; 0.23-0.24 with 64)
+LOCKSTEP_STATUS_EVERY = 64
 LOCKSTEP_WAIT = 5.0  # [wall s] a robot holds a reading for relative positions / bests
                      # (less than the default step_timeout: the robot gives up first)
 
@@ -125,6 +129,8 @@ def robot_params(o, out, r, phase, keys, weights=None):
              # sim time trails the readings by up to a /clock period
              future_tolerance=max(robot_spec.SPEC['future_tolerance'].default,
                                   2 * o['clock_every'] * CONTROL_DT))
+    if o['mode'] == 'lockstep':
+        p['status_every'] = LOCKSTEP_STATUS_EVERY
     offsets = start_offsets(o, robots)
     if offsets is not None:
         p['start_time'] = offsets[r]
