@@ -236,6 +236,6 @@ def test_a_stalled_world_gets_the_latest_round_again(processes, feeder_factory, 
         g.clear()
     feed(f, 3, good, first=7)                # the world moves on: new rounds, each once
     time.sleep(0.3)
-    for got in f.got:
-        stamps = [stamp_ns(m) for m in got]
+    for got in f.got:                        # (a late resend of the old round may still come)
+        stamps = [stamp_ns(m) for m in got if stamp_ns(m) != last]
         assert stamps and min(stamps) > last and len(set(stamps)) == len(stamps), stamps
