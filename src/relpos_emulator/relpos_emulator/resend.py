@@ -1,5 +1,5 @@
 """When the emulator sends its latest round again, without ROS (relpos_node.py asks;
-tests/test_relpos_model.py). The round's messages are best effort, and in lockstep a robot at a
+tests/test_relpos_node.py). The round's messages are best effort, and in lockstep a robot at a
 segment end holds its reading until the round due then has come: a lost one would stall the
 world until the robot's lockstep_wait ran out and break the run. The world stands still only
 while someone is waited for, so when no poses have come for `period` wall s the latest round goes
