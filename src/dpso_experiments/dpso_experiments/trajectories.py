@@ -13,8 +13,8 @@ import numpy as np
 
 BODY_RADIUS = 0.06   # [m], Khepera III (arena_sim.world.WorldConfig)
 ARENA = 3.0          # [m], side of the simulated arena
-GIF_STEP = 0.25      # [s] of sim time between animation frames
-GIF_FPS = 8          # frames per second of the animation (2 x real time)
+GIF_STEP = 0.24      # [s] of sim time between animation frames (at 2 x: 12 cs, GIF's unit)
+GIF_SPEED = 2.0      # the animation plays at this many times real time
 GIF_MAX_FRAMES = 240
 GIF_DPI = 100        # 340 x 360 pixels per panel
 
@@ -109,11 +109,17 @@ def draw_trajectories(path, panels, suptitle=None):
     return path
 
 
-def animate(path, panels, step=GIF_STEP, fps=GIF_FPS, max_frames=GIF_MAX_FRAMES):
+def animate(path, panels, step=GIF_STEP, speed=GIF_SPEED, max_frames=GIF_MAX_FRAMES):
     """GIF of the panels side by side, each at the same time into its window (the union of its
     robots' windows), one frame per `step` s of sim time (fewer if over max_frames), trails
-    drawn. Returns path (None when there is nothing to animate)."""
-    from matplotlib.animation import PillowWriter
+    drawn, played at `speed` times real time (to GIF's hundredth of a second a frame). Returns
+    path (None when there is nothing to animate).
+
+    The frames are blitted: the still parts (walls, posts, axes, titles) are drawn once and each
+    frame draws only the trails, the bodies and the clock over them (a full redraw per frame
+    spent most of its time laying out the axes' tick labels), and all frames share one palette,
+    the last frame's (an adaptive palette per frame cost more than drawing it)."""
+    from PIL import Image
     panels = [p for p in panels if len(p['t']) and p['windows']]
     if not panels:
         return None
@@ -123,7 +129,8 @@ def animate(path, panels, step=GIF_STEP, fps=GIF_FPS, max_frames=GIF_MAX_FRAMES)
     length = max(b - a for a, b in spans)
     step = max(step, length / max_frames)
     offsets = np.arange(0.0, length + 1e-9, step)
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.6), squeeze=False,
+                             dpi=GIF_DPI)
     state = []
     for ax, p, (a, b) in zip(axes[0], panels, spans):
         t, poses = np.asarray(p['t']), np.asarray(p['poses'])
@@ -137,26 +144,47 @@ def animate(path, panels, step=GIF_STEP, fps=GIF_FPS, max_frames=GIF_MAX_FRAMES)
         cols = _colours(poses.shape[1])
         trails = [ax.plot([], [], color=c, lw=1)[0] for c in cols]
         bodies = [_body(ax, poses[0, r], cols[r]) for r in range(poses.shape[1])]
-        state.append((t, poses, a, trails, bodies, ax, p['title']))
+        moving = trails + [c for c, _ in bodies] + [tick for _, tick in bodies]
+        for x in moving:
+            x.set_animated(True)            # left out of the still background
+        state.append((t, poses, a, trails, bodies, ax, moving))
+    clock = fig.suptitle(_clock(0.0), fontsize=8)   # the same time into every panel's window
+    clock.set_animated(True)
     fig.tight_layout()
-    writer = PillowWriter(fps=fps)
-    with writer.saving(fig, path, dpi=GIF_DPI):
-        for off in offsets:
-            for t, poses, a, trails, bodies, ax, title in state:
-                now = a + off
-                k = max(0, min(len(t) - 1, int(np.searchsorted(t, now, side='right')) - 1))
-                shown = (t >= a) & (t <= now)
-                for r, (tr, (circle, tick)) in enumerate(zip(trails, bodies)):
-                    xy = poses[shown, r, :2]
-                    tr.set_data(xy[:, 0], xy[:, 1])
-                    x, y, th = poses[k, r]
-                    circle.center = (x, y)
-                    tick.set_data([x, x + BODY_RADIUS * np.cos(th)],
-                                  [y, y + BODY_RADIUS * np.sin(th)])
-                ax.set_title(f'{title}\nt = {now - a:4.1f} s', fontsize=8)
-            writer.grab_frame()
+    canvas = fig.canvas
+    canvas.draw()
+    still = canvas.copy_from_bbox(fig.bbox)
+    size = canvas.get_width_height()
+    frames = []
+    for off in offsets:
+        canvas.restore_region(still)
+        for t, poses, a, trails, bodies, ax, moving in state:
+            now = a + off
+            k = max(0, min(len(t) - 1, int(np.searchsorted(t, now, side='right')) - 1))
+            shown = (t >= a) & (t <= now)
+            for r, (tr, (circle, tick)) in enumerate(zip(trails, bodies)):
+                xy = poses[shown, r, :2]
+                tr.set_data(xy[:, 0], xy[:, 1])
+                x, y, th = poses[k, r]
+                circle.center = (x, y)
+                tick.set_data([x, x + BODY_RADIUS * np.cos(th)],
+                              [y, y + BODY_RADIUS * np.sin(th)])
+            for x in moving:
+                ax.draw_artist(x)
+        clock.set_text(_clock(off))
+        fig.draw_artist(clock)
+        frames.append(Image.frombuffer('RGBA', size, bytes(canvas.buffer_rgba()), 'raw', 'RGBA',
+                                       0, 1).convert('RGB'))
     plt.close(fig)
+    palette = frames[-1].quantize(256, method=Image.Quantize.FASTOCTREE)
+    frames = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    centis = max(1, round(100 * step / speed))
+    frames[0].save(path, save_all=True, append_images=frames[1:], duration=10 * centis, loop=0)
     return path
+
+
+def _clock(seconds):
+    return f't = {seconds:4.1f} s'
 
 
 def run_panels(track, evaluations, eval_seconds, final):
