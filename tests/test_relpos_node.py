@@ -16,7 +16,7 @@ DT_NS = 64_000_000
 
 
 class Feeder:
-    def __init__(self, n, domain):
+    def __init__(self, n, domain, listen=None):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, QoSReliabilityPolicy
@@ -31,14 +31,22 @@ class Feeder:
             TruePoses, '/arena_sim/true_poses',
             QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE))
         self.got = [[] for _ in range(n)]
-        sensor_deep = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.BEST_EFFORT)
-        self.subs = [self.node.create_subscription(
-            RelativePositions, f'robot_{i}/relative_positions',
-            lambda m, i=i: self.got[i].append(m), sensor_deep) for i in range(n)]
+        self.RelativePositions = RelativePositions
+        self.subs = {}
+        for i in (range(n) if listen is None else listen):
+            self.listen(i)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    def listen(self, i):
+        """Subscribe as robot i (depth 1000, best effort: the node's QoS is what a robot gets)."""
+        from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+        self.subs[i] = self.node.create_subscription(
+            self.RelativePositions, f'robot_{i}/relative_positions',
+            lambda m, i=i: self.got[i].append(m),
+            QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.BEST_EFFORT))
 
     def _spin(self):
         try:
@@ -51,7 +59,7 @@ class Feeder:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if self.pub.get_subscription_count() > 0 and all(
-                    s.get_publisher_count() > 0 for s in self.subs):
+                    s.get_publisher_count() > 0 for s in self.subs.values()):
                 time.sleep(0.3)
                 return
             time.sleep(0.05)
@@ -63,9 +71,10 @@ class Feeder:
         once it sees one. Then forget what came; the next feed, going back in sim time,
         restarts the node's schedule."""
         end = time.monotonic() + timeout
-        while not all(self.got) and time.monotonic() < end:
+        heard = lambda: all(self.got[i] for i in self.subs)     # noqa: E731
+        while not heard() and time.monotonic() < end:
             feed(self, 16, poses)
-        assert all(self.got), 'relpos_emulator did not publish to every robot'
+        assert heard(), 'relpos_emulator did not publish to every robot'
         time.sleep(0.2)
         for g in self.got:
             g.clear()
@@ -94,8 +103,8 @@ def feeder_factory(ros_env, monkeypatch):
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     made = []
 
-    def make(n):
-        f = Feeder(n, int(ros_env['ROS_DOMAIN_ID']))
+    def make(n, listen=None):
+        f = Feeder(n, int(ros_env['ROS_DOMAIN_ID']), listen)
         made.append(f)
         return f
     yield make
@@ -239,3 +248,23 @@ def test_a_stalled_world_gets_the_latest_round_again(processes, feeder_factory, 
     for got in f.got:                        # (a late resend of the old round may still come)
         stamps = [stamp_ns(m) for m in got if stamp_ns(m) != last]
         assert stamps and min(stamps) > last and len(set(stamps)) == len(stamps), stamps
+
+
+def test_a_robot_heard_late_gets_the_stalled_round(processes, feeder_factory, tmp_path):
+    """A robot whose subscription the node discovers only after the round was measured (it
+    started late, discovery was slow) gets that round once the node resends it: in lockstep it
+    would otherwise wait at its segment end for a round that never comes to it."""
+    start_relpos(processes, tmp_path, robots=2, seed=6)
+    f = feeder_factory(2, listen=[0])
+    f.wait_connected()
+    good = [(1.0, 1.0, 0.0), (2.0, 1.0, 0.0)]
+    f.warm_up(good)
+    feed(f, 6, good)                         # rounds at steps 1 to 6; the world then waits
+    time.sleep(0.8)                          # the node has seen robot 1 not listening
+    f.listen(1)
+    end = time.monotonic() + 10.0
+    while not f.got[1] and time.monotonic() < end:
+        time.sleep(0.1)
+    assert f.got[1], (tmp_path / 'relpos.log').read_text()[-2000:]
+    assert {stamp_ns(m) for m in f.got[1]} == {6 * DT_NS}     # the stalled round, no new one
+    assert list(f.got[1][0].ids) == [0] and f.got[1][0].robot_id == 1

@@ -7,8 +7,9 @@ simulator publishes it) and, at ``relpos_rate`` Hz of SIM time, runs one measure
 with the poses' stamp, to the robots that someone subscribes to (checked every 0.5 wall s; lbest
 robots do not). Every round is measured all the same, so the noise streams do not depend on who
 listens. When no poses have come for 0.5 wall s (the world waits for someone), the latest round's
-messages go out again every 0.5 s (``resend.py``: a lost one would otherwise hold a lockstep
-robot at its segment end until its ``lockstep_wait`` ran out); no new round is measured for it.
+messages go out again every 0.5 s to the robots that listen then, one discovered only after the
+round was measured included (``resend.py``: a lost one would otherwise hold a lockstep robot at
+its segment end until its ``lockstep_wait`` ran out); no new round is measured for it.
 
 Timing: rounds are due at sim times ``k / relpos_rate``; the first poses message whose stamp
 reaches or passes a due time is measured (one round, even if several were due, e.g. when
@@ -115,8 +116,10 @@ class RelPosEmulator(Node):
     def on_resend_timer(self):
         if self.sent and self.resend.due(time.monotonic()):
             self.rounds_resent += 1
+            self.refresh_listeners()        # one matched since the round was measured gets it
             for i, m in self.sent:
-                self.pubs[i].publish(m)
+                if self.listened[i]:
+                    self.pubs[i].publish(m)
 
     def reject(self, why, reason='poses_malformed'):
         self.rejected += 1
@@ -151,8 +154,6 @@ class RelPosEmulator(Node):
                 self.get_logger().warning(f'robot id {obs} >= robots ({self.n}): not published',
                                           throttle_duration_sec=10.0)
                 continue
-            if not self.listened[obs]:
-                continue
             out = RelativePositions()
             out.header.stamp = msg.header.stamp
             out.header.frame_id = self.frames[obs]
@@ -161,8 +162,9 @@ class RelPosEmulator(Node):
             out.ids = array.array('H', ids[m.ids].astype(np.uint16).tobytes())
             out.ranges = array.array('f', m.ranges.astype(np.float32).tobytes())
             out.bearings = array.array('f', m.bearings.astype(np.float32).tobytes())
-            self.pubs[obs].publish(out)
-            self.sent.append((obs, out))
+            if self.listened[obs]:
+                self.pubs[obs].publish(out)
+            self.sent.append((obs, out))     # every robot's: a resend goes to who listens then
 
 
 def main(args=None):
