@@ -58,16 +58,21 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
                                    log_path=str(tmp_path / 'injector.log'))
         assert p.wait(timeout=90) == 0, (tmp_path / 'injector.log').read_text()[-2000:]
         injected = read_json(inj)
-        expected = injected['expected']
+        expected, lossy = injected['expected'], injected['best_effort']
         nodes = [f'robot_{r}' for r in range(ROBOTS)] + ['arena_sim', 'relpos_emulator']
 
         def accounted():
             got = {n: counts(out, n) for n in nodes}
-            return got if all(got[n] == expected[n] for n in nodes) else None
+            return got if all(_accounted(got[n], expected[n], lossy.get(n, {}))
+                              for n in nodes) else None
         try:
-            snapshot = wait_for(accounted, 30, 'rejection counts', run)
+            wait_for(accounted, 30, 'rejection counts', run)
+            time.sleep(2.0)         # stragglers of the best-effort topics land, or are lost
+            snapshot = accounted()
+            assert snapshot
         except AssertionError:
-            raise AssertionError(f'expected {expected}\ngot {({n: counts(out, n) for n in nodes})}')
+            raise AssertionError(f'expected {expected} (best effort: {lossy})\n'
+                                 f'got {({n: counts(out, n) for n in nodes})}')
         assert run.poll() is None, 'the run ended before the kills'
 
         # 2. kills at seeded random times: two robots, the simulator
@@ -111,15 +116,15 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
         for b in load_state(out / 'state' / f'robot_{r}.json')['learner']['known_bests']:
             assert 0.0 <= b['performance'] <= 1.0 and b['robot_id'] == b['particle_id']
 
-    # every injected message is accounted for, per receiver and reason: exactly at the end of
-    # the injection; counts survive the restarts (they can only grow: a restarted robot also
-    # rejects the other robots' replayed old bests outside its iteration window)
-    assert snapshot == {n: expected[n] for n in nodes}
+    # every injected message is accounted for, per receiver and reason, at the end of the
+    # injection (above); counts survive the restarts (they can only grow: a restarted robot
+    # also rejects the other robots' replayed old bests outside its iteration window)
     assert s['rejected']['monitor'] == expected['monitor']
-    total_expected = sum(sum(v.values()) for v in expected.values())
+    total_expected = sum(sum(v.values()) for v in snapshot.values()) + \
+        sum(expected['monitor'].values())
     for n in nodes:
         final = s['rejected'][n]
-        assert all(final.get(k, 0) >= v for k, v in expected[n].items()), (n, final)
+        assert all(final.get(k, 0) >= v for k, v in snapshot[n].items()), (n, final)
 
     # learned performance: among that of clean runs of the same size. A faulty run is not
     # lockstep, so its evaluations differ from any one clean run's; its reference is the spread
@@ -155,6 +160,21 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
 
 
 CLEAN_SEEDS = 200       # 10 s on one core
+BEST_EFFORT_ARRIVED = 0.5   # of the injected IR and relative-positions messages, at least
+
+
+def _accounted(got, expected, best_effort):
+    """A receiver's rejection counts are the injection's: every message on a reliable topic
+    counted once; on a best-effort (sensor data) topic, each counted at most once, and at least
+    BEST_EFFORT_ARRIVED of them (a receiver busy longer than its keep-last-5 queue lasts drops
+    samples there, by design: the loaded machine lost up to 1 in 8). No other reason."""
+    if set(got) != set(expected):
+        return False
+    for reason, want in expected.items():
+        lost = best_effort.get(reason, 0) * (1 - BEST_EFFORT_ARRIVED)
+        if not want - lost <= got[reason] <= want:
+            return False
+    return True
 
 
 def _clean_runs(n):

@@ -119,11 +119,13 @@ def main(robots, swarm, rounds, out_path, key_dir, discovery_timeout=30.0, pause
         rclpy.spin_once(node, timeout_sec=0.05)
     # signers made now: their sequences start at the clock, above what the robots sent so far
     signers = team_signers(key_dir, robots)
-    expected = {}
+    expected, best_effort = {}, {}
+    lossy = {p.topic_name for p in ir + rp}      # sensor data: best effort, by design
 
-    def expect(receiver, reason):
-        d = expected.setdefault(receiver, {})
-        d[reason] = d.get(reason, 0) + 1
+    def expect(receiver, reason, topic):
+        for counts in (expected, best_effort) if topic in lossy else (expected,):
+            d = counts.setdefault(receiver, {})
+            d[reason] = d.get(reason, 0) + 1
 
     sent = 0
 
@@ -167,11 +169,12 @@ def main(robots, swarm, rounds, out_path, key_dir, discovery_timeout=30.0, pause
                     m, recv = items.pop(0)
                     publish(pub, m)
                     for receiver, reason in recv:
-                        expect(receiver, reason)
+                        expect(receiver, reason, pub.topic_name)
         rclpy.spin_once(node, timeout_sec=0.0)
     time.sleep(1.0)   # let the last reliable samples be acknowledged before the writer goes
     with open(out_path, 'w') as f:
-        json.dump({'sent': sent, 'expected': expected}, f, indent=1)
+        json.dump({'sent': sent, 'expected': expected, 'best_effort': best_effort}, f,
+                  indent=1)
     node.destroy_node()
     rclpy.try_shutdown()
 
