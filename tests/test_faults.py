@@ -58,20 +58,20 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
                                    log_path=str(tmp_path / 'injector.log'))
         assert p.wait(timeout=90) == 0, (tmp_path / 'injector.log').read_text()[-2000:]
         injected = read_json(inj)
-        expected, lossy = injected['expected'], injected['best_effort']
+        expected, may_lose = injected['expected'], injected['may_lose']
         nodes = [f'robot_{r}' for r in range(ROBOTS)] + ['arena_sim', 'relpos_emulator']
 
         def accounted():
             got = {n: counts(out, n) for n in nodes}
-            return got if all(_accounted(got[n], expected[n], lossy.get(n, {}))
+            return got if all(_accounted(got[n], expected[n], may_lose.get(n, {}))
                               for n in nodes) else None
         try:
             wait_for(accounted, 30, 'rejection counts', run)
-            time.sleep(2.0)         # stragglers of the best-effort topics land, or are lost
+            time.sleep(2.0)         # stragglers of the keep-last streams land, or are lost
             snapshot = accounted()
             assert snapshot
         except AssertionError:
-            raise AssertionError(f'expected {expected} (best effort: {lossy})\n'
+            raise AssertionError(f'expected {expected} (may lose: {may_lose})\n'
                                  f'got {({n: counts(out, n) for n in nodes})}')
         assert run.poll() is None, 'the run ended before the kills'
 
@@ -160,18 +160,20 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
 
 
 CLEAN_SEEDS = 200       # 10 s on one core
-BEST_EFFORT_ARRIVED = 0.5   # of the injected IR and relative-positions messages, at least
+ARRIVED = 0.5   # of the injected messages on keep-last streams, at least
 
 
-def _accounted(got, expected, best_effort):
-    """A receiver's rejection counts are the injection's: every message on a reliable topic
-    counted once; on a best-effort (sensor data) topic, each counted at most once, and at least
-    BEST_EFFORT_ARRIVED of them (a receiver busy longer than its keep-last-5 queue lasts drops
-    samples there, by design: the loaded machine lost up to 1 in 8). No other reason."""
+def _accounted(got, expected, may_lose):
+    """A receiver's rejection counts are the injection's: every bad best counted once; on a
+    keep-last stream shared with the genuine messages of every control step (IR, relative
+    positions, cmd_vel, true poses: injector.py), each counted at most once and at least
+    ARRIVED of them (a receiver busy longer than its queue lasts loses the oldest
+    samples there, by design: a loaded machine lost up to 1 in 8 IR messages and 1 in 48
+    commands). No other reason."""
     if set(got) != set(expected):
         return False
     for reason, want in expected.items():
-        lost = best_effort.get(reason, 0) * (1 - BEST_EFFORT_ARRIVED)
+        lost = may_lose.get(reason, 0) * (1 - ARRIVED)
         if not want - lost <= got[reason] <= want:
             return False
     return True

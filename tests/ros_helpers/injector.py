@@ -119,11 +119,14 @@ def main(robots, swarm, rounds, out_path, key_dir, discovery_timeout=30.0, pause
         rclpy.spin_once(node, timeout_sec=0.05)
     # signers made now: their sequences start at the clock, above what the robots sent so far
     signers = team_signers(key_dir, robots)
-    expected, best_effort = {}, {}
-    lossy = {p.topic_name for p in ir + rp}      # sensor data: best effort, by design
+    expected, may_lose = {}, {}
+    # keep-last queues shared with a genuine stream at the control rate: a receiver busy for
+    # longer than its queue lasts loses the oldest samples there (sensor data, best effort; the
+    # commands and poses, reliable but keep last 10). The bests are kept whole (depth 200).
+    lossy = {p.topic_name for p in ir + rp + cmd + [poses_pub]}
 
     def expect(receiver, reason, topic):
-        for counts in (expected, best_effort) if topic in lossy else (expected,):
+        for counts in (expected, may_lose) if topic in lossy else (expected,):
             d = counts.setdefault(receiver, {})
             d[reason] = d.get(reason, 0) + 1
 
@@ -173,8 +176,7 @@ def main(robots, swarm, rounds, out_path, key_dir, discovery_timeout=30.0, pause
         rclpy.spin_once(node, timeout_sec=0.0)
     time.sleep(1.0)   # let the last reliable samples be acknowledged before the writer goes
     with open(out_path, 'w') as f:
-        json.dump({'sent': sent, 'expected': expected, 'best_effort': best_effort}, f,
-                  indent=1)
+        json.dump({'sent': sent, 'expected': expected, 'may_lose': may_lose}, f, indent=1)
     node.destroy_node()
     rclpy.try_shutdown()
 
