@@ -77,7 +77,8 @@ def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood):
     keys.mkdir()
     provision_run(str(keys), robots)           # the robots sign and verify their bests
     sim = [sys.executable, '-m', 'arena_sim.sim_node', '--ros-args', '-p', f'robots:={robots}',
-           '-p', f'seed:={SEED}', '-p', 'step_timeout:=10.0']   # a loaded machine: no give-up
+           '-p', f'seed:={SEED}', '-p', 'step_timeout:=10.0',   # a loaded machine: no give-up
+           '-p', f'wait_for_relpos:={str(neighborhood != "lbest").lower()}']   # as scripts/run
     processes.start(sim, log_path=str(tmp_path / 'sim.log'))
     relpos = [sys.executable, '-m', 'relpos_emulator.relpos_node', '--ros-args',
               '-p', f'robots:={robots}', '-p', f'seed:={SEED}', '-p', 'relpos_range_noise:=0.0',

@@ -23,7 +23,7 @@ def ns(stamp):
 class Agent:
     """Echo agent + observers, spun by a SingleThreadedExecutor in a background thread."""
 
-    def __init__(self, n, domain, linear=0.25):
+    def __init__(self, n, domain, linear=0.25, poses=True):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
@@ -54,7 +54,10 @@ class Agent:
         node.create_subscription(Clock, '/clock', lambda m: self.clock.append(
             (time.monotonic(), ns(m.clock))), QoSProfile(depth=1000,
                                                          reliability=QoSReliabilityPolicy.RELIABLE))
-        node.create_subscription(TruePoses, '/arena_sim/true_poses', self._on_poses, rel)
+        self._poses_sub = lambda: node.create_subscription(      # noqa: E731
+            TruePoses, '/arena_sim/true_poses', self._on_poses, rel)
+        if poses:
+            self.listen_poses()
         self.randomize = node.create_client(RandomizePose, '/arena_sim/randomize_pose')
         self.set_active = node.create_client(SetActive, '/arena_sim/set_active')
         self.RandomizePose, self.SetActive = RandomizePose, SetActive
@@ -62,6 +65,10 @@ class Agent:
         self.ex.add_node(node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    def listen_poses(self):
+        """Subscribe to the true poses (as the relative-positioning emulator does)."""
+        self._poses_sub()
 
     def _spin(self):
         try:
@@ -214,6 +221,22 @@ def test_realtime_starts_once_every_robot_answered(processes, agent_factory, tmp
     w1, c1 = a.clock[-1]
     assert abs((c1 - c0) * 1e-9 / (w1 - w0) / rtf - 1.0) < 0.2, ((c1 - c0) * 1e-9, w1 - w0)
     assert 'starting realtime: every robot answered' in log(tmp_path)
+
+
+def test_waits_for_the_relpos_emulator_then_sends_it_step_0(processes, agent_factory, tmp_path):
+    """With wait_for_relpos (Models A and B) the world does not step before someone takes the
+    true poses, and the first poses it gets are step 0's: else a fast start could step past an
+    emulator not yet discovered, which then measured no round and left the robots waiting at
+    their first segment end."""
+    start_sim(processes, tmp_path, robots=2, seed=1, wait_for_relpos=True, startup_timeout=30.0)
+    a = agent_factory(2, poses=False)          # robots that answer; no emulator yet
+    a.wait(lambda: len(a.ir_stamps[0]) >= 5, 20, 'step 0 to be re-published')
+    time.sleep(1.5)
+    assert set(a.ir_stamps[0]) == {0}, 'stepped before the emulator subscribed'
+    assert 'waiting for the relative-positioning emulator' in log(tmp_path)
+    a.listen_poses()
+    a.wait(lambda: len(a.poses) >= 3, 10, 'poses')
+    assert a.poses[0][1] == 0 and a.poses[1][1] > 0, [p[1] for p in a.poses[:3]]
 
 
 def _clearance(x, y, th, size):

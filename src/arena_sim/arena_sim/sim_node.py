@@ -21,7 +21,10 @@ which posts stand since when.
 
 With ``wait_for_recorder`` (``scripts/run --record``) lockstep starts only once the bag recorder
 reports (latched ``/dpso_recorder/matched``) every sensor, pose, clock and cmd_vel stream matched;
-with ``wait_for_obstacles`` N (``scripts/run --continuous``), once N set_obstacles requests came.
+with ``wait_for_obstacles`` N (``scripts/run --continuous``), once N set_obstacles requests came;
+with ``wait_for_relpos`` (Models A and B), once the relative-positioning emulator subscribes to
+the true poses, which then get step 0's poses (else a fast start could step past the emulator
+unseen: no poses went out, no round came, and the robots waited at their first segment end).
 
 Modes
 -----
@@ -111,6 +114,7 @@ class ArenaSim(Node):
         self.max_steps, self.log_every = p['max_steps'], p['log_every']
         self.wait_for_recorder = p['wait_for_recorder']
         self.wait_for_obstacles, self.obstacle_requests = p['wait_for_obstacles'], 0
+        self.wait_for_relpos = p['wait_for_relpos']
         arena, slip, ir_noise, dt = p['arena_size'], p['slip_noise'], p['ir_noise'], p['control_dt']
         substeps, ir_model, bumper = p['substeps'], p['ir_model'], p['bumper_radius']
         rtf, rej_file, pose_log = p['realtime_factor'], p['rejections_file'], p['pose_log']
@@ -256,19 +260,7 @@ class ArenaSim(Node):
         # (a publisher's matched count is what delivery goes by: 1 us, the message 24 us)
         if (force or k % self.poses_every == 0) and (
                 tap is not None or self.poses_pub.get_subscription_count() > 0):
-            m = TruePoses()
-            m.header.stamp = stamp
-            m.header.frame_id = 'arena'
-            m.arena_size = float(self.cfg.arena_size)
-            m.body_radius = float(self.cfg.body_radius)
-            m.ids = array.array('H', range(self.n))
-            m.x = array.array('d', self.poses[:, 0].tobytes())
-            m.y = array.array('d', self.poses[:, 1].tobytes())
-            m.theta = array.array('d', self.poses[:, 2].tobytes())
-            m.active = [bool(a) for a in self.active]
-            self.poses_pub.publish(m)
-            if tap is not None:
-                tap.write(self.tap_poses, time.time_ns(), serialize_message(m))
+            self.publish_poses()
         joint = wheel_to_joint_velocity(self.wheels, self.cfg.wheel_radius)
         prox = self.readings.astype(np.float32)
         for i in range(self.n):
@@ -286,6 +278,23 @@ class ArenaSim(Node):
             self.ir_pubs[i].publish(data)
             if tap is not None:
                 tap.write(self.tap_ir[i], time.time_ns(), data)
+
+    def publish_poses(self, record=True):
+        """The true poses of the current step (and to the tap, if record)."""
+        stamp, tap = self.stamp, (self.tap if record else None)
+        m = TruePoses()
+        m.header.stamp = stamp
+        m.header.frame_id = 'arena'
+        m.arena_size = float(self.cfg.arena_size)
+        m.body_radius = float(self.cfg.body_radius)
+        m.ids = array.array('H', range(self.n))
+        m.x = array.array('d', self.poses[:, 0].tobytes())
+        m.y = array.array('d', self.poses[:, 1].tobytes())
+        m.theta = array.array('d', self.poses[:, 2].tobytes())
+        m.active = [bool(a) for a in self.active]
+        self.poses_pub.publish(m)
+        if tap is not None:
+            tap.write(self.tap_poses, time.time_ns(), serialize_message(m))
 
     def refresh_listeners(self):
         self.js_listened = [p.get_subscription_count() > 0 for p in self.js_pubs]
@@ -387,8 +396,9 @@ class ArenaSim(Node):
         self.try_advance()
 
     def maybe_start(self):
-        """Start once every active robot answered step 0, the recorder (wait_for_recorder) and
-        the obstacles (wait_for_obstacles) are there."""
+        """Start once every active robot answered step 0, the recorder (wait_for_recorder),
+        the obstacles (wait_for_obstacles) and the relative-positioning emulator
+        (wait_for_relpos) are there."""
         if not self.lock.everyone_answered(self.active):
             return
         if not self.recorder_ready():
@@ -397,7 +407,12 @@ class ArenaSim(Node):
         elif self.obstacle_requests < self.wait_for_obstacles:
             self.get_logger().info('every robot answered; waiting for the obstacles',
                                    throttle_duration_sec=2.0)
+        elif self.wait_for_relpos and self.poses_pub.get_subscription_count() < 1:
+            self.get_logger().info('every robot answered; waiting for the relative-positioning '
+                                   'emulator', throttle_duration_sec=2.0)
         else:
+            if self.wait_for_relpos:
+                self.publish_poses(record=False)    # step 0's, which it may not have had
             self.start('every robot answered')
 
     def on_recorder_matched(self, msg: String):

@@ -44,6 +44,9 @@ SPEC = Spec(
           lo=1, hi=10**9),
     Param('wait_for_recorder', bool, False, 'start stepping only once the bag '
           'recorder (dpso_experiments recorder) has matched every stream of the run'),
+    Param('wait_for_relpos', bool, False, 'start stepping only once the relative-positioning '
+          'emulator subscribes to the true poses (Models A and B: its rounds begin at step 0, '
+          'as in the engine, and a robot waiting for a round is not left without one)'),
     Param('wait_for_obstacles', int, 0, 'start stepping only once this many '
           'set_obstacles requests were accepted (scripts/run --continuous: its changes)',
           lo=0, hi=1000),

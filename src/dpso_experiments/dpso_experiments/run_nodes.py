@@ -91,6 +91,7 @@ def sim_params(o, out, phase):
              cmd_timeout=o['cmd_timeout'],
              clock_every=o['clock_every'], wait_for_recorder=o['record'],
              wait_for_obstacles=len(arena_plan(o)) if phase == 'learn' else 0,
+             wait_for_relpos=phase == 'learn' and needs_relpos(o),
              pose_log=pose_path(out, phase),
              tap=os.path.join(tap_dir(out), f'{phase}.tap') if o['record'] else '',
              rejections_file=os.path.join(state_dir(out), 'rejections_arena_sim.json'),
