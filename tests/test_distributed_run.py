@@ -147,6 +147,7 @@ def test_the_final_protocol_runs_end_to_end_on_the_ros_path(ros_env, tmp_path):
     assert f['selected_particle'] == int(max(sel, key=lambda p: (np.mean(sel[p]), -int(p))))
     assert s['best_weights'] == f['best_weights'] and len(f['best_weights']) == 24
     assert s['lockstep'] == {'held': True, 'silenced': 0, 'started_without': 0,
+                             'started_without_obstacles': 0, 'started_without_relpos': 0,
                              'wait_timed_out': 0}       # every phase waited for every robot
     for k in ('alone', 'team'):
         runs = f[f'{k}_runs']

@@ -119,7 +119,8 @@ def test_the_lockstep_holds_until_a_node_counts_a_break(tmp_path):
     state = tmp_path / 'state'
     state.mkdir()
     r = RunResults(str(tmp_path), o)
-    clean = {'held': True, 'silenced': 0, 'started_without': 0, 'wait_timed_out': 0}
+    clean = {'held': True, 'silenced': 0, 'started_without': 0, 'started_without_obstacles': 0,
+             'started_without_relpos': 0, 'wait_timed_out': 0}
     assert r.lockstep() == clean and r.lockstep_warning() is None     # no files yet
     for name in ('arena_sim', 'robot_0', 'robot_1'):
         LockstepLog(run_nodes.lockstep_path(str(tmp_path), name)).write(force=True)

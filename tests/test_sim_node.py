@@ -239,6 +239,21 @@ def test_waits_for_the_relpos_emulator_then_sends_it_step_0(processes, agent_fac
     assert a.poses[0][1] == 0 and a.poses[1][1] > 0, [p[1] for p in a.poses[:3]]
 
 
+def test_a_start_without_the_emulator_is_a_lockstep_break(processes, agent_factory, tmp_path):
+    """startup_timeout starts the world without the emulator it waits for (wait_for_relpos);
+    in lockstep that run is not its seed's, and the break is counted where summary.json reads
+    it (started_without_relpos), not taken for a clean start."""
+    from dpso_common.rejections import LockstepLog
+    path = tmp_path / 'lockstep_arena_sim.json'
+    start_sim(processes, tmp_path, robots=2, seed=1, wait_for_relpos=True, startup_timeout=2.0,
+              lockstep_file=str(path))
+    a = agent_factory(2, poses=False)          # robots that answer; no emulator ever
+    a.wait(lambda: any(s > 0 for s in a.ir_stamps[0]), 20, 'the world to start anyway')
+    a.wait(lambda: path.exists() and LockstepLog(str(path)).counts, 5, 'the break to be written')
+    assert LockstepLog(str(path)).counts == {'started_without_relpos': 1}
+    assert 'startup_timeout: starting without the relative-positioning emulator' in log(tmp_path)
+
+
 def _clearance(x, y, th, size):
     """Distance from (x, y) along heading th to the arena wall."""
     c, s = math.cos(th), math.sin(th)

@@ -25,6 +25,9 @@ with ``wait_for_obstacles`` N (``scripts/run --continuous``), once N set_obstacl
 with ``wait_for_relpos`` (Models A and B), once the relative-positioning emulator subscribes to
 the true poses, which then get step 0's poses (else a fast start could step past the emulator
 unseen: no poses went out, no round came, and the robots waited at their first segment end).
+If ``startup_timeout`` passes first, the world starts without what is missing; in lockstep
+each missing robot, the obstacles and the emulator count as a break (``started_without``,
+``started_without_obstacles``, ``started_without_relpos``), a missing recorder does not.
 
 Modes
 -----
@@ -92,6 +95,9 @@ REPUBLISH_PERIOD = 0.5      # wall s between re-publications while paused
 STARTUP_REPUBLISH = 0.1     # wall s between re-publications of step 0 (a robot that has just
                             # matched answers within this)
 WATCHDOG_PERIOD = 0.025     # wall s of the timeout timer (lockstep)
+# what a start may wait for besides the robots (maybe_start), as the log names it
+AWAITED = {'recorder': 'the recorder', 'obstacles': 'the obstacles',
+           'relpos': 'the relative-positioning emulator'}
 
 
 def ns_to_time(ns: int) -> Time:
@@ -396,24 +402,28 @@ class ArenaSim(Node):
         self.try_advance()
 
     def maybe_start(self):
-        """Start once every active robot answered step 0, the recorder (wait_for_recorder),
-        the obstacles (wait_for_obstacles) and the relative-positioning emulator
-        (wait_for_relpos) are there."""
+        """Start once every active robot answered step 0 and nothing else is awaited."""
         if not self.lock.everyone_answered(self.active):
             return
-        if not self.recorder_ready():
-            self.get_logger().info('every robot answered; waiting for the recorder',
+        awaited = self.awaited()
+        if awaited:
+            self.get_logger().info(f'every robot answered; waiting for {AWAITED[awaited[0]]}',
                                    throttle_duration_sec=2.0)
-        elif self.obstacle_requests < self.wait_for_obstacles:
-            self.get_logger().info('every robot answered; waiting for the obstacles',
-                                   throttle_duration_sec=2.0)
-        elif self.wait_for_relpos and self.poses_pub.get_subscription_count() < 1:
-            self.get_logger().info('every robot answered; waiting for the relative-positioning '
-                                   'emulator', throttle_duration_sec=2.0)
         else:
-            if self.wait_for_relpos:
-                self.publish_poses(record=False)    # step 0's, which it may not have had
             self.start('every robot answered')
+
+    def awaited(self):
+        """What the start still waits for besides the robots, in AWAITED's order: the recorder
+        (wait_for_recorder), the obstacles (wait_for_obstacles), the relative-positioning
+        emulator (wait_for_relpos)."""
+        out = []
+        if not self.recorder_ready():
+            out.append('recorder')
+        if self.obstacle_requests < self.wait_for_obstacles:
+            out.append('obstacles')
+        if self.wait_for_relpos and self.poses_pub.get_subscription_count() < 1:
+            out.append('relpos')
+        return out
 
     def on_recorder_matched(self, msg: String):
         self.recorder_matched = set(msg.data.split())
@@ -438,12 +448,32 @@ class ArenaSim(Node):
 
     def start(self, why):
         self.lock.started = True
+        if self.wait_for_relpos:
+            self.publish_poses(record=False)    # step 0's, which the emulator may not have had
         self.get_logger().info(f'starting {self.mode}: {why}')
         if self.mode == 'realtime':
             self.lock.last_cmd_wall[:] = time.monotonic()     # the wait was no silence
             self.create_timer(self.realtime_period, self.on_realtime_tick)
         else:
             self.try_advance()
+
+    def start_anyway(self, robots):
+        """startup_timeout passed: start without the robots and whatever else is missing. In
+        lockstep each absence that changes the run is a break: a robot ('started_without'),
+        the obstacles ('started_without_obstacles', the arena changes come late or never), the
+        emulator ('started_without_relpos', its rounds miss the first steps or never come);
+        the recorder changes no number (its bag is incomplete)."""
+        awaited = self.awaited()
+        what = [f'robots {robots}'] if robots else []
+        self.get_logger().warning('startup_timeout: starting without ' + (', '.join(
+            what + [AWAITED[k] for k in awaited]) or 'anyone missing'))
+        if self.mode == 'lockstep':
+            if robots:
+                self.breaks.count('started_without', len(robots))
+            for k in awaited:
+                if k != 'recorder':
+                    self.breaks.count(f'started_without_{k}')
+        self.start('startup_timeout')
 
     def on_watchdog(self):
         self.rejections.maybe_write()
@@ -452,10 +482,7 @@ class ArenaSim(Node):
             return      # realtime: on_realtime_tick watches the robots once started
         t = self.lock.tick(time.monotonic(), self.active)
         if t.start_missing is not None:
-            self.get_logger().warning(f'startup_timeout: starting without robots {t.start_missing}')
-            if self.mode == 'lockstep' and t.start_missing:
-                self.breaks.count('started_without', len(t.start_missing))
-            self.start('startup_timeout')
+            self.start_anyway(t.start_missing)
             return
         if t.republish:
             self.republish_readings()

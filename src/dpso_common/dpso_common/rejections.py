@@ -85,7 +85,11 @@ class RejectionLog(CountLog):
 class LockstepLog(CountLog):
     """The lockstep's breaks, each of which makes a run differ from its seed's (the engine's)
     run: {..., "lockstep": {reason: count}, "total": n}. The simulator counts 'silenced' (a
-    robot not waited for any more after step_timeout) and 'started_without' (startup_timeout);
-    a robot counts 'wait_timed_out' (a segment end that went on without the relative positions
-    or particle bests it waits for, after lockstep_wait)."""
+    robot not waited for any more after step_timeout), 'started_without' (robots missing at
+    startup_timeout), 'started_without_obstacles' and 'started_without_relpos' (the obstacles or
+    the relative-positioning emulator it was told to wait for missing then); a robot counts
+    'wait_timed_out' (a segment end that went on without the relative positions or particle
+    bests it waits for, after lockstep_wait)."""
     key = 'lockstep'
+    REASONS = ('silenced', 'started_without', 'started_without_obstacles',
+               'started_without_relpos', 'wait_timed_out')      # summary.json has each

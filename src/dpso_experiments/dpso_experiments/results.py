@@ -133,12 +133,12 @@ class RunResults:
 
     def lockstep(self):
         """Lockstep runs: the breaks counted in OUT/state/lockstep_<name>.json (robots the
-        simulator stopped waiting for, robots it started without, segment ends that went on
-        without what they wait for) and `held`: none, so the run is its seed's, the one the
-        engine gives. None in realtime mode."""
+        simulator stopped waiting for, robots, obstacles or the emulator it started without,
+        segment ends that went on without what they wait for) and `held`: none, so the run is
+        its seed's, the one the engine gives. None in realtime mode."""
         if self.o.get('mode') != 'lockstep':
             return None
-        out = dict.fromkeys(('silenced', 'started_without', 'wait_timed_out'), 0)
+        out = dict.fromkeys(LockstepLog.REASONS, 0)
         for name in ['arena_sim'] + [f'robot_{r}' for r in range(self.o['robots'])]:
             # no file or a broken one: nothing counted (a node writes it once it counts)
             for k, v in LockstepLog(run_nodes.lockstep_path(self.out, name)).counts.items():
