@@ -67,6 +67,21 @@ def test_numba_off_by_environment(monkeypatch):
     assert kernels.load() is not None
 
 
+def test_one_run_of_the_papers_length_pays_for_the_kernels(monkeypatch):
+    """A single 10-robot learning run of 50 iterations saves more than loading the kernels
+    costs (about 8 s against under 1 s here), so it runs compiled, not only the batches; a
+    one-robot run of one iteration does not pay for them."""
+    from dpso_experiments import protocol
+    monkeypatch.setattr(kernels, '_loaded', None)
+    monkeypatch.delenv('DPSO_NUMBA', raising=False)
+
+    def steps(robots, iterations):
+        evals = protocol.evaluation_plan(robots, robots, iterations, 5)[0]
+        return evals * (30.0 + 3.0) / 0.064
+    assert kernels.worth(steps(10, 50), 10)
+    assert not kernels.worth(steps(1, 1), 1)
+
+
 def _numbers(out):
     if isinstance(out, dict):
         return {k: _numbers(v) for k, v in out.items() if 'wall' not in k}

@@ -11,16 +11,22 @@ import math
 import os
 
 _loaded = None
-# robot-steps after which the kernels have paid for loading them (about 1.5 s a process:
-# numba and the cached machine code), at the 0.4 us per robot and step they save in batches
-PAYS_OFF = 4_000_000
+# What loading the kernels costs a process (numba and the cached machine code: 0.45 to 0.75 s of
+# CPU measured here), against what they save a simulation: about 150 us per control step
+# whatever its size (the numpy code's per-call overhead: 175 us for one 10-robot arena) and
+# 0.4 us per robot and step stepped together (a batch's arithmetic).
+LOAD_SECONDS = 1.0
+SAVED_PER_STEP = 150e-6
+SAVED_PER_ROBOT_STEP = 0.4e-6
 
 
-def worth(robot_steps: float) -> bool:
-    """Whether a simulation of robot_steps (robots x control steps) should use the kernels:
-    they are loaded already, or it is long enough to pay for loading them (DPSO_NUMBA=1:
-    always, =0: never)."""
-    return os.environ.get('DPSO_NUMBA') == '1' or bool(_loaded) or robot_steps >= PAYS_OFF
+def worth(steps: float, robots: int) -> bool:
+    """Whether a simulation of `steps` control steps of `robots` robots stepped together (arenas
+    x robots each) should use the kernels: they are loaded already, or it is long enough to pay
+    for loading them (one 10-robot run of 7 iterations or more; DPSO_NUMBA=1: always, =0:
+    never)."""
+    saved = steps * (SAVED_PER_STEP + robots * SAVED_PER_ROBOT_STEP)
+    return os.environ.get('DPSO_NUMBA') == '1' or bool(_loaded) or saved >= LOAD_SECONDS
 
 
 def load():

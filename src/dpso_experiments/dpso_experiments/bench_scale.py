@@ -5,10 +5,16 @@ size so its growth shows; the LAST line is exactly
 
 Each run is repeated (--repeats) and the fastest counts, the median beside it: on a shared
 virtual machine the same run's wall time varies by up to 2x from one minute to the next, and
-interference only ever adds time."""
+interference only ever adds time.
+
+The runs are short (--iterations) stand-ins for runs of the paper's length, which load the
+compiled kernels (arena_sim.kernels.worth): they are loaded first, so the figures are those of
+the code such a run steps through (the same numbers either way)."""
 import argparse
 import statistics
 import time
+
+from arena_sim import kernels
 
 from .bench_engine import world_rate
 from .engine import RunConfig, run_batch
@@ -22,6 +28,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     dt = 0.064
     worst = None
+    print(f"kernels: {'compiled (numba)' if kernels.load() else 'numpy (no numba)'}")
     for n in (10, 30, 100):
         wr = max(world_rate(1, n, seconds=1.0) for _ in range(a.repeats))
         print(f'robots {n}: world only {1e6 / wr:.0f} us/step ({wr * dt:.0f} x)')

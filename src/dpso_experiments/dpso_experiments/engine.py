@@ -406,7 +406,7 @@ def run_batch(cfgs, progress=None):
     steps = max(protocol.evaluation_plan(n, c.particles, c.iterations, c.final_select_repeats)[0]
                 * (c.eval_seconds + c.shuffle_seconds) for c in cfgs) / dt
     world = Arenas(wcfg, [seeds.world_rng(c.seed) for c in cfgs],
-                   compiled=kernels.worth(A * n * steps))
+                   compiled=kernels.worth(steps, A * n))
     runs, schedules, start = [], [], []
     clock = _RelPosClock(world, dt)
     for a, cfg in enumerate(cfgs):
@@ -525,7 +525,7 @@ def evaluate_fixed_batch(weights, seeds_, n_robots, repeats, start_poses=None,
     poses = None if start_poses is None else np.asarray(start_poses, dtype=float)
     steps = repeats * (eval_seconds + shuffle_seconds) / wcfg.control_dt
     world = Arenas(wcfg, [seeds.world_rng(s) for s in seeds_], poses=poses,
-                   compiled=kernels.worth(len(seeds_) * n_robots * steps))
+                   compiled=kernels.worth(steps, len(seeds_) * n_robots))
     teleports = [[seeds.teleport_rng(s, r) for r in range(n_robots)] for s in seeds_]
     track = []
     tick = arena_hook(world) if arena_hook is not None else None
