@@ -6,7 +6,8 @@ import pytest
 
 from dpso_robot.learner import RobotLearner
 from dpso_robot.pso import PsoParams
-from dpso_robot.state import CorruptStateError, load_latest_good, load_state, save_state
+from dpso_robot.state import (CorruptStateError, load_latest_good, load_state, save_snapshot,
+                              save_state, snapshot)
 
 
 def learner_dict(seed):
@@ -31,6 +32,21 @@ def test_save_load_round_trip_and_prev(tmp_path):
     assert L.to_dict() == d2
 
 
+def test_a_snapshot_is_the_state_when_taken(tmp_path):
+    """A node writes its checkpoint on its background writer while learning goes on: the file
+    holds the state as it was when the snapshot was taken, not what the lists became since."""
+    path = tmp_path / 'robot_0.json'
+    d = learner_dict(1)
+    canon = snapshot(d)
+    kept = json.loads(json.dumps(d))
+    d['scores'].append([1, 'move', 0.5])
+    d['particles'][0]['position'][0] = 9.0
+    save_snapshot(path, canon)
+    assert load_state(path) == kept != d
+    with pytest.raises(ValueError):
+        snapshot(dict(d, radius=float('nan')))
+
+
 def test_truncated_file_falls_back_to_prev(tmp_path):
     path = tmp_path / 's.json'
     d1, d2 = learner_dict(1), learner_dict(2)
@@ -53,7 +69,7 @@ def test_bit_flip_detected(tmp_path):
     save_state(path, d1)
     save_state(path, learner_dict(3))
     raw = bytearray(path.read_bytes())
-    i = raw.index(b'"performance": ') + len(b'"performance": ') + 3   # inside a digit run
+    i = raw.index(b'"performance":') + len(b'"performance":') + 3   # inside a digit run
     raw[i] ^= 0x01
     path.write_bytes(bytes(raw))
     with pytest.raises(CorruptStateError):

@@ -42,7 +42,7 @@ from .pso import PsoParams
 from .relpos_buffer import RangeBuffer
 from .spec import SPEC, check
 from .stamps import FUTURE, OLD, REPEAT, STAND_STILL, StampGuard, in_future
-from .state import load_latest_good, save_state
+from .state import load_latest_good, save_snapshot, snapshot
 from .stepper import SwarmStepper
 
 KIND_CODE = {'new': EvaluationRecord.KIND_NEW, 'best': EvaluationRecord.KIND_BEST,
@@ -471,12 +471,7 @@ class RobotNode(Node):
         elif ev.kind == 'moved':
             self.neighbours = sorted({n for ids in ev.data['neighborhoods'].values() for n in ids})
         elif ev.kind == 'checkpoint' and self._ckpt:
-            try:
-                save_state(self._ckpt, self.schedule.to_dict())
-            except (ValueError, OSError) as e:   # ValueError: a NaN would have been written
-                self.checkpoint_errors += 1
-                self.get_logger().error(f'checkpoint not written, the previous one is kept: {e}')
-            self.write_rejections(force=True)
+            self._checkpoint()
         elif ev.kind == 'selected':
             self.get_logger().info(f'final selection means: {ev.data["means"]}')
         elif ev.kind == 'realigned':
@@ -486,6 +481,28 @@ class RobotNode(Node):
                 f'fell behind the swarm: realigned from iteration {d["from"]} to the exchange '
                 f'window of iteration {d["to"]} ({d["elapsed"]:.2f} s into it); iterations '
                 f'{d["not_evaluated"]} not evaluated')
+
+    def _checkpoint(self):
+        """The state as of now; its file is written on the background writer (checksum, file and
+        fsyncs: milliseconds that in lockstep would hold every robot), in order with the other
+        writes, and close() waits for it."""
+        try:
+            canon = snapshot(self.schedule.to_dict())
+        except ValueError as e:             # a NaN would have been written
+            self._checkpoint_failed(e)
+        else:
+            self.writer.submit(self._write_checkpoint, canon)
+        self.write_rejections(force=True)
+
+    def _write_checkpoint(self, canon):
+        try:
+            save_snapshot(self._ckpt, canon)
+        except (ValueError, OSError) as e:
+            self._checkpoint_failed(e)
+
+    def _checkpoint_failed(self, e):
+        self.checkpoint_errors += 1
+        self.get_logger().error(f'checkpoint not written, the previous one is kept: {e}')
 
     def _signed(self, m):
         return m if self.signer is None else self.signer.sign(m)

@@ -1,11 +1,15 @@
 """Crash-safe save/restore of learner state.
 
-File: JSON (indent=1) {"format": "dpso-state/1", "sha256": ..., "payload": ...};
-sha256 is over the canonical payload (sorted keys, compact separators), so
-truncation or corruption is detected. NaN and infinities are refused on save (ValueError) and
-on load (CorruptStateError): a checkpoint never holds them. Writes are atomic (temp file in the same
-directory, fsync, os.replace, fsync of the directory); the previous file is kept
-as <path>.prev, but only if it still verifies (a bad file never overwrites a good .prev).
+File: JSON {"format": "dpso-state/1", "sha256": ..., "payload": ...}, a key a line, the payload
+in its canonical form (sorted keys, compact separators), which sha256 covers, so truncation or
+corruption is detected. NaN and infinities are refused on save (ValueError) and on load
+(CorruptStateError): a checkpoint never holds them. Writes are atomic (temp file in the same
+directory, fsync, os.replace, fsync of the directory); the previous file is kept as <path>.prev,
+but only if it still verifies (a bad file never overwrites a good .prev).
+
+A save is two parts: snapshot() (the canonical text: cheap, on the caller's thread, and a copy
+that later changes to the payload do not reach) and save_snapshot() (checksum, file, fsyncs:
+the costly part, which a node runs on its background writer).
 """
 import hashlib
 import json
@@ -20,9 +24,16 @@ class CorruptStateError(Exception):
     """The state file is unreadable, truncated, of another format or fails its checksum."""
 
 
+def snapshot(payload):
+    """The payload's canonical JSON text; ValueError for a NaN or infinity (never saved)."""
+    return json.dumps(payload, sort_keys=True, separators=(',', ':'), allow_nan=False)
+
+
 def _digest(payload):
-    # allow_nan=False: a NaN or infinity never gets into a checkpoint (ValueError on save)
-    canon = json.dumps(payload, sort_keys=True, separators=(',', ':'), allow_nan=False)
+    return _sha256(snapshot(payload))
+
+
+def _sha256(canon):
     return hashlib.sha256(canon.encode('utf-8')).hexdigest()
 
 
@@ -34,9 +45,15 @@ def _verifies(path):
         return False
 
 
+def save_snapshot(path, canon):
+    """Write a snapshot() as the state file at path."""
+    text = (f'{{"format": {json.dumps(FORMAT)},\n "sha256": "{_sha256(canon)}",\n'
+            f' "payload": {canon}}}\n')
+    write_text_atomic(path, text, keep_prev_if=_verifies)
+
+
 def save_state(path, learner_dict):
-    doc = {'format': FORMAT, 'sha256': _digest(learner_dict), 'payload': learner_dict}
-    write_text_atomic(path, json.dumps(doc, indent=1, allow_nan=False), keep_prev_if=_verifies)
+    save_snapshot(path, snapshot(learner_dict))
 
 
 def _no_constant(name):
