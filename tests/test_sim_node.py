@@ -245,11 +245,14 @@ def test_a_start_without_the_emulator_is_a_lockstep_break(processes, agent_facto
     it (started_without_relpos), not taken for a clean start."""
     from dpso_common.rejections import LockstepLog
     path = tmp_path / 'lockstep_arena_sim.json'
-    start_sim(processes, tmp_path, robots=2, seed=1, wait_for_relpos=True, startup_timeout=2.0,
+    start_sim(processes, tmp_path, robots=2, seed=1, wait_for_relpos=True, startup_timeout=8.0,
               lockstep_file=str(path))
     a = agent_factory(2, poses=False)          # robots that answer; no emulator ever
+    a.wait(lambda: 'waiting for the relative-positioning emulator' in log(tmp_path), 8,
+           'every robot to answer before startup_timeout')
     a.wait(lambda: any(s > 0 for s in a.ir_stamps[0]), 20, 'the world to start anyway')
-    a.wait(lambda: path.exists() and LockstepLog(str(path)).counts, 5, 'the break to be written')
+    a.wait(lambda: path.exists() and 'started_without_relpos' in LockstepLog(str(path)).counts,
+           5, 'the break to be written')
     assert LockstepLog(str(path)).counts == {'started_without_relpos': 1}
     assert 'startup_timeout: starting without the relative-positioning emulator' in log(tmp_path)
 

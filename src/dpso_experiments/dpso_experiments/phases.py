@@ -115,7 +115,7 @@ def watch(executor, monitor, phase, check):
     shown, checked = 0.0, 0.0
     heard, heard_at = monitor.callbacks, time.monotonic()
     while True:
-        # messages (true poses every control step) one by one; everything else at most
+        # messages (statuses, evaluations, bests) one by one; everything else at most
         # every CHECK_PERIOD, so watching costs the lockstep next to nothing
         executor.spin_once(timeout_sec=CHECK_PERIOD)
         if time.monotonic() - checked < CHECK_PERIOD:

@@ -154,7 +154,7 @@ class SwarmRun:
         if self.arena_plan:     # before the executor takes the node: it serves what it finds
             self.arena_changes = ArenaChangeRequests(self.monitor, vars(o), self.arena_plan,
                                                      self.results.changes)
-        self.executor = make_executor()     # the EventsExecutor: poses arrive every step
+        self.executor = make_executor()     # the EventsExecutor (spin.make_executor)
         self.executor.add_node(self.monitor)
         self.results.monitor = self.monitor
         gc.freeze()     # modules and set-up live for the whole run: the collector skips them
