@@ -33,6 +33,7 @@ class Feeder:
         self.got = [[] for _ in range(n)]
         self.RelativePositions = RelativePositions
         self.subs = {}
+        self.clock_pub = None
         for i in (range(n) if listen is None else listen):
             self.listen(i)
         self.ex = SingleThreadedExecutor(context=self.ctx)
@@ -78,6 +79,19 @@ class Feeder:
         time.sleep(0.2)
         for g in self.got:
             g.clear()
+
+    def clock(self, step):
+        """/clock at step's sim time, as the simulator publishes it."""
+        from rosgraph_msgs.msg import Clock
+        if self.clock_pub is None:
+            from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+            self.clock_pub = self.node.create_publisher(
+                Clock, '/clock', QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
+            time.sleep(1.0)             # discovery: the node's clock subscription matches it
+        m = Clock()
+        t = step * DT_NS
+        m.clock.sec, m.clock.nanosec = t // 10**9, t % 10**9
+        self.clock_pub.publish(m)
 
     def publish(self, step, poses, active=None, ids=None):
         m = self.TruePoses()
@@ -268,3 +282,30 @@ def test_a_robot_heard_late_gets_the_stalled_round(processes, feeder_factory, tm
     assert f.got[1], (tmp_path / 'relpos.log').read_text()[-2000:]
     assert {stamp_ns(m) for m in f.got[1]} == {6 * DT_NS}     # the stalled round, no new one
     assert list(f.got[1][0].ids) == [0] and f.got[1][0].robot_id == 1
+
+
+def test_a_restarted_simulators_clock_ends_the_old_round(processes, feeder_factory, tmp_path):
+    """The simulator restarted: its /clock, back at 0, comes before its first poses. The round
+    the node kept from the old time base is no longer sent again; to the robots, already on the
+    new clock, it would be a measurement from their future (relpos_future_stamp)."""
+    start_relpos(processes, tmp_path, robots=2, seed=6, use_sim_time=True)
+    f = feeder_factory(2)
+    f.wait_connected()
+    good = [(1.0, 1.0, 0.0), (2.0, 1.0, 0.0)]
+    f.warm_up(good)
+    f.clock(6)
+    feed(f, 6, good)                         # rounds at steps 1 to 6; the world then waits
+    old = 6 * DT_NS
+    end = time.monotonic() + 5.0
+    while not all(sum(stamp_ns(m) == old for m in g) >= 2 for g in f.got) and \
+            time.monotonic() < end:
+        time.sleep(0.05)
+    assert all(sum(stamp_ns(m) == old for m in g) >= 2 for g in f.got), 'no resend to begin with'
+    f.clock(0)                               # the simulator started again
+    time.sleep(0.3)                          # a resend already on its way may still land
+    for g in f.got:
+        g.clear()
+    time.sleep(1.5)                          # three resend periods: the world still waits
+    assert f.got == [[], []], [[stamp_ns(m) for m in g] for g in f.got]
+    assert 'sim time went backwards: measurement schedule restarted' in \
+        (tmp_path / 'relpos.log').read_text()

@@ -15,7 +15,9 @@ Timing: rounds are due at sim times ``k / relpos_rate``; the first poses message
 reaches or passes a due time is measured (one round, even if several were due, e.g. when
 poses_every is large). So in lockstep the board runs at exactly ``relpos_rate`` Hz of sim time
 whatever the wall speed. A stamp earlier than the last measured one (simulator restarted)
-restarts the schedule.
+restarts the schedule, and so does the node's sim time going back (a restarted simulator's
+/clock comes before its poses): the old time base's round is then not sent again (it would reach
+robots already on the new clock as a measurement from their future).
 
 Malformed poses (array lengths that differ, non-finite values, duplicate ids) are rejected with a
 throttled warning and counted; they never stop the node.
@@ -32,7 +34,8 @@ from dpso_common.background import BackgroundWriter
 from dpso_common.params import declare
 from dpso_common.rejections import RejectionLog
 from dpso_common.spin import run_node
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 
@@ -104,6 +107,9 @@ class RelPosEmulator(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(LISTENERS_PERIOD, self.refresh_listeners, clock=steady)
         self.create_timer(RESEND_PERIOD / 5, self.on_resend_timer, clock=steady)
+        self._jump = self.get_clock().create_jump_callback(JumpThreshold(
+            min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=False),
+            post_callback=lambda _jump: self.new_time_base('sim time went backwards'))
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'relpos_emulator', 'relpos_emulator', self.rejections.counts,
             self.rejections.write_errors, dict(rounds=self.rounds,
@@ -121,6 +127,15 @@ class RelPosEmulator(Node):
                 if self.listened[i]:
                     self.pubs[i].publish(m)
 
+    def new_time_base(self, why):
+        """The simulator restarted: the measurement schedule starts again, and the old time
+        base's round is no one's any more."""
+        if self.last_stamp_ns is None and not self.sent:
+            return                      # nothing of an old time base (its clock came first)
+        self.get_logger().info(f'{why}: measurement schedule restarted')
+        self.last_round = self.last_stamp_ns = None
+        self.sent = []
+
     def reject(self, why, reason='poses_malformed'):
         self.rejected += 1
         self.rejections.count(reason)
@@ -137,9 +152,7 @@ class RelPosEmulator(Node):
         self.resend.poses(time.monotonic())
         t_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         if self.last_stamp_ns is not None and t_ns < self.last_stamp_ns:
-            self.get_logger().info('sim time went backwards: measurement schedule restarted')
-            self.last_round = None
-            self.sent = []              # the old time base's round is no one's any more
+            self.new_time_base('the poses went back in sim time')
         self.last_stamp_ns = t_ns
         k = math.floor(t_ns / self.period_ns + 1e-9)
         if self.last_round is not None and k <= self.last_round:
