@@ -3,6 +3,7 @@ checks and file writes that go with them. Messages cross a serialisation round t
 would over DDS."""
 import os
 import stat
+import time
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from dpso_interfaces.msg import EvaluationRecord, IrProximity, LearningStatus, ParticleBest
 from dpso_common import rejections
-from dpso_common.background import BackgroundWriter, CsvLog
+from dpso_common.background import BackgroundWriter, CsvLog, LatestWrite
 from dpso_robot import signing, validation
 
 NONCE = '00' * 15 + '01'
@@ -183,6 +184,29 @@ def test_background_rows_arrive_in_order(tmp_path):
     log.close()
     w.close()
     assert (tmp_path / 'e.csv').read_text().split() == ['i'] + [str(i) for i in range(100)]
+
+
+def test_only_the_newest_checkpoint_waits_for_a_slow_disk(tmp_path):
+    """Checkpoints and counts files come faster than a loaded disk takes their fsyncs: while
+    one waits in the writer's queue a newer one replaces it, so the queue never grows and a
+    stop waits for two writes at most, the newest state last."""
+    import threading
+    w = BackgroundWriter()
+    disk = threading.Event()
+    w.submit(disk.wait, 10.0)                # the disk is busy
+    while not w._busy:
+        time.sleep(0.001)
+    written = []
+    latest = LatestWrite(w, written.append)
+    for i in range(200):
+        latest.submit(i)
+    assert len(w._jobs) == 1                 # one write waits, not 200
+    disk.set()
+    assert w.flush()
+    latest.submit(200)
+    assert w.flush()
+    w.close()
+    assert written == [199, 200]
 
 
 def test_the_search_for_a_wrong_sender_is_bounded(keys, monkeypatch):

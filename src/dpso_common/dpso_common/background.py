@@ -63,6 +63,31 @@ class BackgroundWriter:
                     self._cv.notify_all()
 
 
+class LatestWrite:
+    """A write of which only the newest matters (a checkpoint, a counts file), through a
+    BackgroundWriter: while one waits in its queue, a newer one takes its place, so a caller
+    faster than the disk (fsyncs under load) never builds a backlog that a stop must wait for.
+    fn(*args) runs on the writer's thread with the newest args submitted."""
+
+    def __init__(self, writer, fn):
+        self.writer, self.fn = writer, fn
+        self._lock = threading.Lock()
+        self._pending = None            # the newest args not yet written (a tuple), or None
+
+    def submit(self, *args):
+        with self._lock:
+            queued = self._pending is not None
+            self._pending = args
+        if not queued:
+            self.writer.submit(self._run)
+
+    def _run(self):
+        with self._lock:
+            args, self._pending = self._pending, None
+        if args is not None:
+            self.fn(*args)
+
+
 class BlockFile:
     """Bytes appended to a binary file through a BackgroundWriter, in blocks: add() costs a
     list append; every `block` pieces (and on flush()) one write is handed to the writer."""

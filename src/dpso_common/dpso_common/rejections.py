@@ -3,6 +3,7 @@
 import json
 import time
 
+from .background import LatestWrite
 from .files import write_json_atomic
 
 
@@ -10,8 +11,8 @@ class CountLog:
     """Counts per reason, kept in a JSON file under `key` (written atomically at most every
     `period` wall seconds while counts change, and by write(); loaded again on start, so a
     restarted process goes on counting). path None: counts in memory only. writer: a
-    background.BackgroundWriter that does the writes off the caller's thread (None: the
-    caller's). A write that fails (a full disk) is counted in write_errors, never raised."""
+    background.BackgroundWriter that does the writes off the caller's thread, the newest only
+    (None: the caller's). A write that fails (a full disk) is counted in write_errors, never raised."""
     key = 'counts'
 
     def __init__(self, path=None, period=1.0, writer=None, **extra):
@@ -19,6 +20,7 @@ class CountLog:
         self.path = path
         self.period = float(period)
         self.writer = writer
+        self._latest = None if writer is None else LatestWrite(writer, self._write)
         self.extra = extra
         self.counts = {}
         self._dirty = False
@@ -57,8 +59,8 @@ class CountLog:
         doc = dict(self.extra, **{self.key: dict(sorted(self.counts.items()))}, total=self.total)
         self._dirty = False
         self._written = self._time()
-        if self.writer is not None:
-            self.writer.submit(self._write, doc)
+        if self._latest is not None:
+            self._latest.submit(doc)        # a newer doc replaces one still waiting
         else:
             self._write(doc)
 

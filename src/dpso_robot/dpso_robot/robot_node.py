@@ -28,7 +28,7 @@ from dpso_interfaces.msg import (EvaluationRecord, IrProximity, LearningStatus, 
 from dpso_interfaces.srv import RandomizePose
 
 from dpso_common import cdr, diagnostics, diff_drive, qos, seeds
-from dpso_common.background import BackgroundWriter, CsvLog
+from dpso_common.background import BackgroundWriter, CsvLog, LatestWrite
 from dpso_common.cdr_patch import Patcher
 from dpso_common.config import ConfigError
 from dpso_common.params import declare
@@ -70,6 +70,7 @@ class RobotNode(Node):
                            if p['task'] == 'learn' else [[] for _ in range(int(p['robots']))])
         self.owner_of = {pid: r for r, pids in enumerate(self.assignment) for pid in pids}
         self.writer = BackgroundWriter()     # file writes off the control path
+        self._ckpt_writes = LatestWrite(self.writer, self._write_checkpoint)
         self.rejections = RejectionLog(
             os.path.join(p['state_dir'], f'rejections_robot_{self.rid}.json')
             if p['state_dir'] else None, REJECTIONS_WRITE_PERIOD, self.writer, robot_id=self.rid)
@@ -484,14 +485,14 @@ class RobotNode(Node):
 
     def _checkpoint(self):
         """The state as of now; its file is written on the background writer (checksum, file and
-        fsyncs: milliseconds that in lockstep would hold every robot), in order with the other
-        writes, and close() waits for it."""
+        fsyncs: milliseconds that in lockstep would hold every robot), the newest state only
+        where checkpoints come faster than the disk, and close() waits for it."""
         try:
             canon = snapshot(self.schedule.to_dict())
         except ValueError as e:             # a NaN would have been written
             self._checkpoint_failed(e)
         else:
-            self.writer.submit(self._write_checkpoint, canon)
+            self._ckpt_writes.submit(canon)    # a newer one replaces one still waiting
         self.write_rejections(force=True)
 
     def _write_checkpoint(self, canon):
