@@ -242,19 +242,21 @@ def test_waits_for_the_relpos_emulator_then_sends_it_step_0(processes, agent_fac
 def test_a_start_without_the_emulator_is_a_lockstep_break(processes, agent_factory, tmp_path):
     """startup_timeout starts the world without the emulator it waits for (wait_for_relpos);
     in lockstep that run is not its seed's, and the break is counted where summary.json reads
-    it (started_without_relpos), not taken for a clean start."""
+    it (started_without_relpos), not taken for a clean start. A missing recorder
+    (wait_for_recorder) changes no number: it is logged, not counted."""
     from dpso_common.rejections import LockstepLog
     path = tmp_path / 'lockstep_arena_sim.json'
-    start_sim(processes, tmp_path, robots=2, seed=1, wait_for_relpos=True, startup_timeout=8.0,
-              lockstep_file=str(path))
-    a = agent_factory(2, poses=False)          # robots that answer; no emulator ever
-    a.wait(lambda: 'waiting for the relative-positioning emulator' in log(tmp_path), 8,
+    start_sim(processes, tmp_path, robots=2, seed=1, wait_for_relpos=True, wait_for_recorder=True,
+              startup_timeout=8.0, lockstep_file=str(path))
+    a = agent_factory(2, poses=False)          # robots that answer; no emulator, no recorder
+    a.wait(lambda: 'waiting for the recorder' in log(tmp_path), 8,
            'every robot to answer before startup_timeout')
     a.wait(lambda: any(s > 0 for s in a.ir_stamps[0]), 20, 'the world to start anyway')
     a.wait(lambda: path.exists() and 'started_without_relpos' in LockstepLog(str(path)).counts,
            5, 'the break to be written')
     assert LockstepLog(str(path)).counts == {'started_without_relpos': 1}
-    assert 'startup_timeout: starting without the relative-positioning emulator' in log(tmp_path)
+    assert ('startup_timeout: starting without the recorder, the relative-positioning emulator'
+            in log(tmp_path))
 
 
 def _clearance(x, y, th, size):

@@ -98,6 +98,10 @@ WATCHDOG_PERIOD = 0.025     # wall s of the timeout timer (lockstep)
 # what a start may wait for besides the robots (maybe_start), as the log names it
 AWAITED = {'recorder': 'the recorder', 'obstacles': 'the obstacles',
            'relpos': 'the relative-positioning emulator'}
+# of those, what changes the run's numbers when absent: a lockstep start without it is a break
+# (started_without_<key>); a bag without the recorder is incomplete, its run the same
+CHANGES_THE_RUN = ('obstacles', 'relpos')
+assert all(f'started_without_{k}' in LockstepLog.REASONS for k in CHANGES_THE_RUN)
 
 
 def ns_to_time(ns: int) -> Time:
@@ -471,7 +475,7 @@ class ArenaSim(Node):
             if robots:
                 self.breaks.count('started_without', len(robots))
             for k in awaited:
-                if k != 'recorder':
+                if k in CHANGES_THE_RUN:
                     self.breaks.count(f'started_without_{k}')
         self.start('startup_timeout')
 

@@ -12,7 +12,8 @@ class CountLog:
     `period` wall seconds while counts change, and by write(); loaded again on start, so a
     restarted process goes on counting). path None: counts in memory only. writer: a
     background.BackgroundWriter that does the writes off the caller's thread, the newest only
-    (None: the caller's). A write that fails (a full disk) is counted in write_errors, never raised."""
+    (None: the caller's). A write that fails (a full disk) is counted in write_errors, never
+    raised."""
     key = 'counts'
 
     def __init__(self, path=None, period=1.0, writer=None, **extra):

@@ -498,7 +498,7 @@ class RobotNode(Node):
     def _write_checkpoint(self, canon):
         try:
             save_snapshot(self._ckpt, canon)
-        except (ValueError, OSError) as e:
+        except OSError as e:
             self._checkpoint_failed(e)
 
     def _checkpoint_failed(self, e):
