@@ -78,3 +78,43 @@ def test_profiled_nodes_write_their_profiles_on_stop(processes, tmp_path):
     # the start and the end aside)
     assert calls['arena_sim']['publish_step'] >= 0.9 * steps
     assert calls['robot_0.dpso_robot']['on_ir'] >= 0.9 * steps
+
+
+_STUCK = '''
+import sys, time
+from rclpy.node import Node
+from dpso_common.spin import run_node
+
+def ready():
+    node = Node('stuck')
+    print('ready', flush=True)
+    return node
+
+def last_write_that_hangs(node):
+    time.sleep(%s)
+
+run_node(ready, on_exit=last_write_that_hangs)
+'''
+
+
+@pytest.mark.parametrize('hang', [30.0, 0.0], ids=['hangs', 'prompt'])
+def test_a_stop_that_hangs_shows_where(processes, hang):
+    """A node still running STOP_REPORT s after SIGTERM (here: a last write that hangs) writes
+    every thread's stack to its log, naming the function it hangs in, before scripts/run's
+    SIGKILL at 5 s; a prompt stop writes none."""
+    from dpso_common.spin import STOP_REPORT
+    p = processes.start([sys.executable, '-c', _STUCK % hang], stdout=subprocess.PIPE,
+                        stderr=subprocess.STDOUT, text=True)
+    assert p.stdout.readline().strip() == 'ready'
+    processes.kill(p, signal.SIGTERM)
+    t0 = time.monotonic()
+    try:
+        out, _ = p.communicate(timeout=STOP_REPORT + 2.0)
+    except subprocess.TimeoutExpired:       # still hanging: what it wrote so far
+        processes.kill(p, signal.SIGKILL)
+        out, _ = p.communicate(timeout=10)
+    if hang:
+        assert time.monotonic() - t0 >= STOP_REPORT and p.returncode != 0
+        assert 'Timeout (' in out and 'last_write_that_hangs' in out, out
+    else:
+        assert p.returncode == 0 and 'Timeout' not in out, out

@@ -11,15 +11,25 @@ executor is therefore spun with spin_once and a timeout, which blocks in the mid
 work arrives (no busy loop) and returns at least every POLL s so that the flag is seen.
 DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor.
 
+A stop that has not ended the process STOP_REPORT s after the signal writes the stack of every
+thread to stderr (faulthandler: "Timeout (0:00:03)!", then each thread's frames), where the
+node's log is, and the process goes on stopping: a hang in the middleware or in a last write
+shows where it is before scripts/run's SIGKILL (5 s) or launch's ends the process. The signal
+is seen by a thread of its own (signal.set_wakeup_fd), so the report comes even where the
+main thread never returns to Python.
+
 DPSO_PROFILE=DIR: the node's spin runs under cProfile (timed by the process's CPU time, so that
 waiting for messages counts nothing and the middleware's threads count), and on exit the node writes
 DIR/<namespace.name>.prof (pstats) and .txt (the top 30 functions by own time); scripts/bench
 run --profile DIR uses it to show where a robot's and the simulator's time goes."""
 import cProfile
+import faulthandler
 import gc
 import os
 import pstats
 import signal
+import socket
+import threading
 import time
 
 import rclpy
@@ -27,21 +37,47 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 POLL = 0.2   # [s] of wall time: the longest a stop request waits to be seen
+STOP_REPORT = 3.0   # [s] of wall time after a stop signal: still running, the stacks go to stderr
 
 
 class StopSignal:
-    """SIGINT and SIGTERM set `requested` (and call on_signal, if given); nothing else."""
+    """SIGINT and SIGTERM set `requested` (and call on_signal, if given), and STOP_REPORT s
+    later a process still running writes every thread's stack to stderr; nothing else."""
 
-    def __init__(self, on_signal=None):
+    def __init__(self, on_signal=None, report_after=STOP_REPORT):
         self.requested = False
         self.on_signal = on_signal
+        self.report_after = report_after
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
+        self._watch_wakeup()
 
     def _handle(self, signum, frame):
         self.requested = True
         if self.on_signal is not None:
             self.on_signal(signum)
+
+    def _watch_wakeup(self):
+        """A daemon thread that wakes on the C-level signal handler's byte (set_wakeup_fd),
+        whatever the main thread is doing, and arms the stack report."""
+        r, w = socket.socketpair()
+        w.setblocking(False)
+        old = signal.set_wakeup_fd(w.fileno(), warn_on_full_buffer=False)
+        if old != -1:                   # someone else's (an event loop): leave it alone
+            signal.set_wakeup_fd(old)
+            r.close()
+            w.close()
+            return
+        self._wake_r, self._wake_w = r, w
+        threading.Thread(target=self._watch, name='stop_signal', daemon=True).start()
+
+    def _watch(self):
+        try:
+            got = self._wake_r.recv(1)  # blocks without the GIL
+        except OSError:
+            return
+        if got:
+            faulthandler.dump_traceback_later(self.report_after, exit=False)
 
     def __bool__(self):
         return self.requested
