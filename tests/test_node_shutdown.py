@@ -118,3 +118,35 @@ def test_a_stop_that_hangs_shows_where(processes, hang):
         assert 'Timeout (' in out and 'last_write_that_hangs' in out, out
     else:
         assert p.returncode == 0 and 'Timeout' not in out, out
+
+
+_BUSY = '''
+import os, signal
+from rclpy.node import Node
+from dpso_common.spin import run_node
+
+calls = []
+
+def busy():
+    node = Node('busy')
+    def tick():
+        calls.append(1)
+        if len(calls) == 3:
+            os.kill(os.getpid(), signal.SIGINT)     # as from outside, within a callback
+    node.create_timer(0.001, tick)
+    return node
+
+run_node(busy, on_exit=lambda node: print('callbacks', len(calls), flush=True))
+'''
+
+
+@pytest.mark.parametrize('executor', ['events', 'single'])
+def test_a_stop_ends_the_spin_after_the_callback_it_interrupted(processes, executor):
+    """A stop signal that comes during a callback ends the spin when that callback returns:
+    none of the events that keep coming (a 1 ms timer here) runs after it, although the
+    EventsExecutor dispatches them in batches of up to POLL s (0.2 s: some 200 of them)."""
+    env = dict(processes.env, DPSO_EXECUTOR='single' if executor == 'single' else '')
+    p = processes.start([sys.executable, '-c', _BUSY], stdout=subprocess.PIPE,
+                        stderr=subprocess.STDOUT, text=True, env=env)
+    out, _ = p.communicate(timeout=30)
+    assert p.returncode == 0 and 'callbacks 3\n' in out, out

@@ -6,10 +6,13 @@ KeyboardInterrupt lands in destroy_node; then the node's last writes, destroy_no
 exit code 0. rclpy's own handlers are off (they shut the context down under a running callback).
 
 The EventsExecutor of this rclpy (experimental in Jazzy) is several times faster here, but its
-blocking spin() / spin_once() without a timeout never dispatch anything and ignore Ctrl-C; every
-executor is therefore spun with spin_once and a timeout, which blocks in the middleware until
-work arrives (no busy loop) and returns at least every POLL s so that the flag is seen.
-DPSO_EXECUTOR=single in the environment forces the SingleThreadedExecutor.
+blocking spin() / spin_once() without a timeout never dispatch anything and ignore Ctrl-C. It is
+spun in batches: spin_until_future_complete(batch, POLL) dispatches every event that comes
+within POLL s in one call into the executor, blocking in the middleware while there is none
+(no busy loop). Not returning to Python between two callbacks saves 15 to 20 us of CPU per
+message received here: 0.2 ms per control step for the simulator's ten commands. A stop signal
+completes the batch (Batch), so the executor returns after the callback it interrupted. The
+SingleThreadedExecutor (DPSO_EXECUTOR=single forces it) is spun with spin_once and a timeout.
 
 A stop that has not ended the process STOP_REPORT s after the signal writes the stack of every
 thread to stderr (faulthandler: "Timeout (0:00:03)!", then each thread's frames), where the
@@ -33,7 +36,7 @@ import threading
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 POLL = 0.2   # [s] of wall time: the longest a stop request waits to be seen
@@ -48,12 +51,15 @@ class StopSignal:
         self.requested = False
         self.on_signal = on_signal
         self.report_after = report_after
+        self._batch = None
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
         self._watch_wakeup()
 
     def _handle(self, signum, frame):
         self.requested = True
+        if self._batch is not None:
+            self._batch.complete()          # the executor returns after the running callback
         if self.on_signal is not None:
             self.on_signal(signum)
 
@@ -82,6 +88,43 @@ class StopSignal:
     def __bool__(self):
         return self.requested
 
+    def batch(self):
+        """A new Batch for one spin_until_future_complete call, which a stop signal completes
+        (complete already where a stop was requested)."""
+        b = self._batch = Batch()
+        if self.requested:
+            b.complete()
+        return b
+
+
+class Batch:
+    """What the EventsExecutor's spin_until_future_complete waits on: the part of a Future it
+    uses (add_done_callback, remove_done_callback, done). Not an rclpy Future, whose
+    set_result takes a lock that a signal handler could find held by the code it interrupted."""
+
+    def __init__(self):
+        self._done = False
+        self._callbacks = []
+
+    def done(self):
+        return self._done
+
+    def add_done_callback(self, callback):
+        if self._done:
+            callback(self)
+        else:
+            self._callbacks.append(callback)
+
+    def remove_done_callback(self, callback):
+        if callback in self._callbacks:
+            self._callbacks.remove(callback)
+
+    def complete(self):
+        self._done = True
+        callbacks, self._callbacks = self._callbacks, []
+        for callback in callbacks:
+            callback(self)
+
 
 def make_executor():
     if os.environ.get('DPSO_EXECUTOR', '') == 'single':
@@ -93,13 +136,17 @@ def make_executor():
         return SingleThreadedExecutor()
 
 
-def spin(node, executor=None, stop=lambda: False):
-    """Spin node until stop() is true or the context is shut down."""
+def spin(node, stop, executor=None):
+    """Spin node until stop (a StopSignal) is requested or the context is shut down."""
     executor = executor or make_executor()
     executor.add_node(node)
+    batched = not isinstance(executor, Executor)    # the EventsExecutor (see the module doc)
     try:
-        while executor.context.ok() and not stop():
-            executor.spin_once(timeout_sec=POLL)
+        while executor.context.ok() and not stop.requested:
+            if batched:
+                executor.spin_until_future_complete(stop.batch(), timeout_sec=POLL)
+            else:
+                executor.spin_once(timeout_sec=POLL)
     finally:
         executor.remove_node(node)
         try:
@@ -120,9 +167,9 @@ def run_node(make_node, args=None, on_exit=None):
         gc.freeze()     # what exists now lives as long as the node: no collector scans of it
         profile_dir = os.environ.get('DPSO_PROFILE')
         if profile_dir:
-            profiled(node, profile_dir, lambda: spin(node, stop=lambda: stop.requested))
+            profiled(node, profile_dir, lambda: spin(node, stop))
         else:
-            spin(node, stop=lambda: stop.requested)
+            spin(node, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
