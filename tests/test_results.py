@@ -175,3 +175,26 @@ def test_a_phase_that_hears_nothing_from_the_swarm_ends_instead_of_waiting(monke
     with pytest.raises(phases.Silent, match='heard nothing from the robots for 0.3 s'):
         run(False)
     assert issubclass(phases.Silent, TimeoutError)
+
+
+def test_the_progress_line_computes_no_diversity_while_the_swarm_learns(monkeypatch):
+    """The learning phase's progress line (every SHOW_EVERY s) shows the last iteration's best
+    and mean only: it computes no swarm diversity, whose first use imports scipy (0.7 s of CPU
+    taken from the lockstep); the run's history still has it."""
+    from dpso_experiments import protocol
+    from dpso_experiments.monitor import SwarmMonitor
+    m = SwarmMonitor.__new__(SwarmMonitor)      # its bookkeeping only, no ROS
+    m.particles = 2
+    m.bests = {0: {0: (0.2, 1, None), 1: (0.4, 1, None)}}
+    m.positions = {0: {0: [0.0, 0.0], 1: [3.0, 4.0]}}
+    m.evaluations, m.sim_time = [], SimpleNamespace(by_phase=lambda: {'learn': 12.0})
+    assert m.history()[0]['diversity'] == 5.0
+    ph = phases.Phase.__new__(phases.Phase)
+    ph.m, ph.o, ph.phase = m, {'iterations': 5}, 'learn'
+    ph.bar = phases.LineBar(total=10, desc='learning', file=io.StringIO())
+
+    def no_diversity(positions):
+        raise AssertionError('diversity computed for the progress line')
+    monkeypatch.setattr(protocol, 'diversity', no_diversity)
+    ph.progress()
+    assert ph.bar.postfix == 'iteration 0/5 best 0.400 mean 0.300 sim 12s'

@@ -144,11 +144,12 @@ class SwarmMonitor(Node):
         return sum(1 for e in self.evaluations
                    if e['phase'] == phase and (kind is None or e['kind'] == kind))
 
-    def history(self):
+    def history(self, diversity=True):
         """protocol.history_row of every complete iteration: every particle's best of it is
         known, or (its robot realigned with the swarm and skipped it) the one it kept through
         it, its latest before and one after (diversity None while some position evaluated in
-        it is missing)."""
+        it is missing, or without diversity: the progress line needs none, and the first one
+        imports scipy: 0.7 s of CPU that the lockstep would share)."""
         out = []
         for it in sorted(self.bests):
             b = dict(self.bests[it])
@@ -161,7 +162,8 @@ class SwarmMonitor(Node):
             pos = self.positions.get(it, {})
             out.append(protocol.history_row(
                 it, [b[p][0] for p in sorted(b)],
-                [pos[p] for p in sorted(pos)] if len(pos) == self.particles else None))
+                [pos[p] for p in sorted(pos)] if diversity and len(pos) == self.particles
+                else None))
         return out
 
     def _kept_through(self, p, it):

@@ -95,7 +95,7 @@ class Phase:
     def progress(self):
         m = self.m
         if self.phase == 'learn':
-            hist = m.history()
+            hist = m.history(diversity=False)
             if hist:
                 h = hist[-1]
                 self.bar.set_postfix_str(f"iteration {h['iteration']}/{self.o['iterations']} "
