@@ -10,7 +10,7 @@ blocking spin() / spin_once() without a timeout never dispatch anything and igno
 spun in batches: spin_until_future_complete(batch, POLL) dispatches every event that comes
 within POLL s in one call into the executor, blocking in the middleware while there is none
 (no busy loop). Not returning to Python between two callbacks saves 15 to 20 us of CPU per
-message received here: 0.2 ms per control step for the simulator's ten commands. A stop signal
+message received here, and scripts/bench ros went from 8.7 to 9.8 x (six pairs). A stop signal
 completes the batch (Batch), so the executor returns after the callback it interrupted. The
 SingleThreadedExecutor (DPSO_EXECUTOR=single forces it) is spun with spin_once and a timeout.
 
