@@ -96,6 +96,10 @@ _ensure_build() {
         --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" \
         -DBUILD_TESTING=OFF > "$ROOT/log/colcon-build.txt" 2>&1) \
       || { tail -40 "$ROOT/log/colcon-build.txt" >&2; _die "colcon build failed (full log: log/colcon-build.txt)"; }
+    # the installed modules' bytecode, once: with PYTHONDONTWRITEBYTECODE (above) nothing writes
+    # it, and every process would compile them again (0.25 s of a run's start-up CPU)
+    "$VIRTUAL_ENV/bin/python" -m compileall -q "$ROOT/install" > /dev/null \
+      || _die "could not byte-compile $ROOT/install"
     echo "$stamp" > "$ROOT/install/.stamp"
   fi
   # shellcheck disable=SC1091

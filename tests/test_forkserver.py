@@ -91,3 +91,29 @@ def test_the_server_loads_the_nodes_type_support_before_it_forks(ros_env):
     assert before == 'True' and loaded == 'True'
     assert int(ready) >= 10          # IrProximity, TwistStamped, ParticleBest, ... and rclpy's
     assert rng == 'True' and ok == 'False'
+
+
+def test_every_installed_module_loads_from_bytecode_written_at_build_time():
+    """The workspace's modules have current bytecode (scripts/_env.sh byte-compiles install/
+    after each build): with PYTHONDONTWRITEBYTECODE nothing else writes it, and the run and
+    the fork server would compile some hundred modules again at every start (0.25 s of CPU
+    that start-up waits for)."""
+    import importlib.util
+    import struct
+    install = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                           'install')
+    sources = [os.path.join(d, f) for d, _, fs in os.walk(install) for f in fs
+               if f.endswith('.py')]
+    assert len(sources) > 50, install
+    stale = []
+    for src in sources:
+        try:
+            with open(importlib.util.cache_from_source(src), 'rb') as f:
+                flags, mtime, size = struct.unpack('<4xIII', f.read(16))
+        except OSError:
+            stale.append(src)
+            continue
+        st = os.stat(src)
+        if flags or (mtime, size) != (int(st.st_mtime) & 0xFFFFFFFF, st.st_size & 0xFFFFFFFF):
+            stale.append(src)
+    assert not stale, f'{len(stale)} of {len(sources)} without current bytecode: {stale[:3]}'
