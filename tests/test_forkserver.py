@@ -1,7 +1,8 @@
 """The fork server (dpso_experiments.forkserver): a forked child is a process of its own, as a
-fresh interpreter would be (its argv, exit code, log, session and process group, environment),
-the run reaps it, and what cannot be forked starts as before. The run's side runs in a
-subprocess: it makes that process a child subreaper, which the test process must not become."""
+fresh interpreter would be (its argv, exit code, log, session and process group from the moment
+the run learns its pid, environment), the run reaps it, and what cannot be forked starts as
+before. The run's side runs in a subprocess: it makes that process a child subreaper, which the
+test process must not become."""
 import json
 import os
 import subprocess
@@ -32,6 +33,9 @@ c = group.start('seven', [exe, '7'])
 out['forked'] = isinstance(c.proc, Forked)
 out['own_group'] = os.getpgid(c.proc.pid) == c.proc.pid != os.getpgid(0)
 out['seven'] = c.proc.wait(timeout=20)
+n = group.start('at_once', [exe, 'sleep'])
+group.kill('at_once')                      # at once: its group exists when spawn returns
+out['killed_at_once'] = n.proc.wait(timeout=10)
 s = group.start('sleeper', [exe, 'sleep'])
 time.sleep(0.5)
 out['environ'] = open(f'/proc/{s.proc.pid}/environ').read().split('\\0').count('KID_MARK=forked')
@@ -60,7 +64,8 @@ def test_a_forked_child_is_a_process_of_its_own(tmp_path, ros_env):
     assert p.returncode == 0, p.stderr[-3000:]
     out = json.loads(p.stdout.splitlines()[-1])
     assert out == dict(forked=True, own_group=True, seven=7, environ=1, parent_is_run=True,
-                       alive_after_server=True, killed=-9, plain_forked=False, plain=3), out
+                       alive_after_server=True, killed=-9, killed_at_once=-9,
+                       plain_forked=False, plain=3), out
     log = (logs / 'seven.log').read_text()
     assert "argv ['7']" in log and 'to stderr' in log       # its own stdout and stderr
     assert 'forkserver' not in log

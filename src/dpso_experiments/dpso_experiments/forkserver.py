@@ -92,9 +92,8 @@ def _libc():
 
 
 def _become(req):
-    """In the forked child: a session of its own, the log on stdout and stderr, no stdin,
-    the signal handling a fresh interpreter has, its name."""
-    os.setsid()
+    """In the forked child (already a session of its own): the log on stdout and stderr, no
+    stdin, the signal handling a fresh interpreter has, its name."""
     fd = os.open(req['log'], os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     os.dup2(fd, 1)
     os.dup2(fd, 2)
@@ -134,10 +133,14 @@ def serve():
             except OSError:
                 os._exit(1)
             if pid == 0:
+                # its own session before the run learns its pid: the run signals its group,
+                # and a killpg before setsid() would find no group and be lost
+                os.setsid()
+                os.write(w, str(os.getpid()).encode())
                 os.close(w)
                 _become(req)
                 return fn, list(req['argv'])
-            os.write(w, str(pid).encode())
+            os.close(w)                    # the child answers; EOF if it never does
             os._exit(0)
         os.close(w)
         with os.fdopen(r, 'rb') as f:
