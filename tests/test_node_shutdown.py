@@ -1,5 +1,5 @@
 """Every node ends cleanly on Ctrl-C and on SIGTERM (what scripts/run and `ros2 launch`
-send): exit code 0, no traceback (no KeyboardInterrupt in destroy_node, no callback publishing
+send), however many come: exit code 0, no traceback (no KeyboardInterrupt in destroy_node, no callback publishing
 on an invalidated context), while the lockstep is running and messages flow."""
 import pstats
 import signal
@@ -39,6 +39,14 @@ def test_every_node_stops_cleanly_mid_run(processes, tmp_path, sig):
     assert pose.exists() and pose.stat().st_size >= 20000, 'the lockstep never ran'
     for p in nodes:                 # all at once, as a terminal's Ctrl-C does
         processes.kill(p, sig)
+    # and again every 10 ms until each has exited, as launch's own signal comes after a
+    # terminal's: one in the last ~0.1 s of the exit killed the node with -2 / -15
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(p.poll() is None for p in nodes):
+        time.sleep(0.01)
+        for p in nodes:
+            if p.poll() is None:
+                processes.kill(p, sig)
     for p in nodes:
         out, _ = p.communicate(timeout=30)
         assert p.returncode == 0, out

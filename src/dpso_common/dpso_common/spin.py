@@ -158,7 +158,8 @@ def spin(node, stop, executor=None):
 def run_node(make_node, args=None, on_exit=None):
     """main() of every node: init, spin until Ctrl-C, SIGTERM or shutdown, then on_exit(node)
     (e.g. a last write of its counters, a last zero command) while the context is still valid,
-    destroy the node, shut down; exit code 0 (SystemExit from make_node keeps its code)."""
+    destroy the node, shut down; exit code 0 (SystemExit from make_node keeps its code), whatever
+stop signals come while it exits."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignal()
     node = None
@@ -178,6 +179,11 @@ def run_node(make_node, args=None, on_exit=None):
                 on_exit(node)
             node.destroy_node()
         rclpy.try_shutdown()
+        # nothing is left to stop: a stop signal from now on is ignored, not fatal. Python's
+        # finalisation resets a handler of its own to the default (a second Ctrl-C, e.g. a
+        # terminal's after launch's, then killed the exiting node: code -2), not an ignored one
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
 
 
 def profiled(node, directory, work, top=30):
