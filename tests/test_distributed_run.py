@@ -113,6 +113,26 @@ def test_a_restarted_robot_resumes_from_its_own_checkpoint(lbest_run, processes)
     assert saved['learner']['iteration'] == 3
 
 
+def test_a_second_run_into_the_same_out_is_a_new_run_and_keeps_the_first(ros_env, tmp_path):
+    """The robots of a new run must not resume from an earlier run's checkpoints (they did:
+    the second run found every robot done and reported nothing learned): the earlier run
+    moves to OUT.1, whole, and the same seed gives the same run again."""
+    out = tmp_path / 'run'
+    first = run_swarm(ros_env, out, robots=2, iterations=1)
+    p = subprocess.run([sys.executable, '-m', 'dpso_experiments.run', '--robots', '2',
+                        '--particles', '2', '--iterations', '1', '--eval-seconds', '1.0',
+                        '--skip-final', '--seed', '5', '--out', str(out)], env=ros_env,
+                       capture_output=True, text=True, timeout=240, start_new_session=True)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    assert f'{out} held an earlier run: moved to {out}.1' in p.stdout
+    second = json.loads((out / 'summary.json').read_text())
+    assert second['evaluations'] == first['evaluations'] == 2 * 3
+    assert second['best_performance'] == first['best_performance'] is not None
+    assert second['best_weights'] == first['best_weights']
+    assert json.loads((tmp_path / 'run.1' / 'summary.json').read_text()) == first
+    assert (tmp_path / 'run.1' / 'state' / 'robot_0.json').exists()
+
+
 def test_the_final_protocol_runs_end_to_end_on_the_ros_path(ros_env, tmp_path):
     """scripts/run's end protocol with small repeat counts: the candidates' selection, the test
     alone and the test with the team, reported in protocol.py's one schema, from the planned

@@ -75,6 +75,14 @@ def test_a_launch_run_gives_scripts_runs_results_and_ends_by_itself(processes, t
     assert a['startup_seconds'] > 0 and a['restarts'] == {}
     for name in ('history.csv', 'learning_curve.png', 'trajectories.png', 'arena.gif'):
         assert (tmp_path / 'launch' / name).exists(), name
+    again = _launch(processes, tmp_path / 'launch', **SMALL)    # a new run: the first moves
+    text, _ = again.communicate(timeout=300)
+    assert again.returncode == 0, text
+    assert f"{tmp_path / 'launch'} held an earlier run: moved to {tmp_path / 'launch'}.1" in text
+    c = json.loads((tmp_path / 'launch' / 'summary.json').read_text())
+    assert json.loads((tmp_path / 'launch.1' / 'summary.json').read_text()) == a
+    for key in ('iterations_completed', 'best_performance', 'best_weights', 'evaluations'):
+        assert c[key] == a[key], key
 
 
 def _wait_for(p, marker, lines, timeout):
@@ -144,3 +152,16 @@ def test_with_on_child_exit_stop_a_dead_robot_ends_the_run(processes, tmp_path):
     assert text.count('has died') == 1 and not [b for b in BAD if b in text], text
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['status'] == 'child failed: robot_1 exited with code -9'
+
+
+def test_keys_inside_an_out_whose_earlier_run_moves_aside_are_refused(tmp_path):
+    pytest.importorskip('launch_ros', reason=REASON)
+    from dpso_common.config import ConfigError
+    from dpso_experiments.launch_run import LaunchRun
+    from dpso_experiments.spec import LAUNCH
+    out = tmp_path / 'launch'
+    (out / 'keys').mkdir(parents=True)           # an earlier run's, with its keys
+    o = dict({p.name: p.default for p in LAUNCH}, out=str(out), key_dir=str(out / 'keys'))
+    with pytest.raises(ConfigError, match='lies in out'):
+        LaunchRun(o)
+    assert (out / 'keys').is_dir() and not (tmp_path / 'launch.1').exists()

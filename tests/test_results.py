@@ -198,3 +198,19 @@ def test_the_progress_line_computes_no_diversity_while_the_swarm_learns(monkeypa
     monkeypatch.setattr(protocol, 'diversity', no_diversity)
     ph.progress()
     assert ph.bar.postfix == 'iteration 0/5 best 0.400 mean 0.300 sim 12s'
+
+
+def test_an_earlier_run_in_out_is_moved_aside_whole_and_other_files_are_left(tmp_path):
+    out = tmp_path / 'run'
+    assert run_nodes.set_aside_earlier_run(out) is None            # no OUT yet
+    out.mkdir()
+    (out / 'notes.txt').write_text('mine')
+    assert run_nodes.set_aside_earlier_run(out) is None            # not a run's: written into
+    assert (out / 'notes.txt').read_text() == 'mine'
+    for n, mark in enumerate(('state', 'summary.json'), 1):
+        (out / mark).mkdir() if mark == 'state' else (out / mark).write_text('{}')
+        assert run_nodes.set_aside_earlier_run(out) == f'{out}.{n}'
+        assert not out.exists() and (tmp_path / f'run.{n}' / mark).exists()
+        assert (tmp_path / f'run.{n}' / 'notes.txt').read_text() == 'mine'
+        out.mkdir()
+        (out / 'notes.txt').write_text('mine')

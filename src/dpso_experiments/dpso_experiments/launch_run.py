@@ -25,6 +25,7 @@ from launch.events.process import ShutdownProcess
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from dpso_common.config import ConfigError
 from dpso_robot.signing import provision_run
 
 from . import run_nodes
@@ -66,11 +67,13 @@ def params_file(package):
 class LaunchRun:
     def __init__(self, o):
         self.out = os.path.abspath(o['out'])
-        state = run_nodes.state_dir(self.out)
-        os.makedirs(state, exist_ok=True)
-        for path in (run_nodes.restarts_path(self.out), run_nodes.failure_path(self.out)):
-            if os.path.exists(path):      # an earlier run's
-                os.unlink(path)
+        keys = o['key_dir'] and os.path.abspath(o['key_dir'])
+        if keys and (keys + os.sep).startswith(self.out + os.sep) and \
+                run_nodes.holds_run(self.out):
+            raise ConfigError(f'key_dir {keys} lies in out {self.out}, whose earlier run a new '
+                              'run moves aside: keep the keys outside out')
+        self.earlier = run_nodes.set_aside_earlier_run(self.out)    # its new path, or None
+        os.makedirs(run_nodes.state_dir(self.out), exist_ok=True)
         keys = o['key_dir']
         if not keys:        # signed swarm messages: a key pair per robot and a nonce, new
             keys = run_nodes.key_dir(self.out)
@@ -220,7 +223,9 @@ class LaunchRun:
 
 
 def _begin(context):
-    return LaunchRun(values(context)).phase('learn')
+    run = LaunchRun(values(context))
+    moved = [LogInfo(msg=f'{run.out} held an earlier run: moved to {run.earlier}')]
+    return (moved if run.earlier else []) + run.phase('learn')
 
 
 def generate_launch_description():

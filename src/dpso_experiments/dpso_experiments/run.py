@@ -16,7 +16,7 @@ import yaml
 
 from dpso_common.config import ConfigError
 
-from .run_nodes import DDS_PROFILES, dds_profiles
+from .run_nodes import DDS_PROFILES, dds_profiles, set_aside_earlier_run
 from .spec import SPEC, check
 
 class _Parser(argparse.ArgumentParser):
@@ -138,6 +138,14 @@ def main(argv=None):
                                            DDS_PROFILES)})
     from .shm import clean_stale_fastdds_shm
     clean_stale_fastdds_shm()         # left by processes killed in earlier runs
+    try:
+        moved = set_aside_earlier_run(opts.out)
+    except OSError as e:
+        print(f'scripts/run: error: {opts.out} holds an earlier run that cannot be moved aside '
+              f'({e}): choose another --out', file=sys.stderr)
+        sys.exit(2)
+    if moved:
+        print(f'{opts.out} held an earlier run: moved to {moved}', flush=True)
     forks = start_fork_server(opts, env)      # it imports while this process does
     from .swarm_run import SwarmRun   # imports rclpy: after the environment is set
     run = SwarmRun(opts, env, wall0, forks)

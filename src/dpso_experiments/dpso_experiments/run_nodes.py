@@ -36,6 +36,29 @@ def state_dir(out):
     return os.path.join(out, 'state')
 
 
+RUN_MARKS = ('summary.json', 'state', 'pids.json', 'keys')   # what makes a directory a run's
+
+
+def holds_run(out):
+    return any(os.path.lexists(os.path.join(out, m)) for m in RUN_MARKS)
+
+
+def set_aside_earlier_run(out):
+    """Every run starts in an OUT of its own: where `out` holds an earlier run (one of
+    RUN_MARKS), that run is renamed, whole, to the first free `out`.1, `out`.2, ...: its robot
+    checkpoints would otherwise resume the new run's robots, and nothing of it is lost. Returns
+    the earlier run's new path, or None (no OUT yet, or one that holds no run: written into as
+    it is). OSError where the rename fails."""
+    out = os.path.abspath(out)
+    if not holds_run(out):
+        return None
+    n = 1
+    while os.path.lexists(f'{out}.{n}'):
+        n += 1
+    os.rename(out, f'{out}.{n}')
+    return f'{out}.{n}'
+
+
 def tap_dir(out):
     return os.path.join(state_dir(out), 'taps')
 
