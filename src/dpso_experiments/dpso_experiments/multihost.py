@@ -17,6 +17,7 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 
 from . import netns
+from .run_nodes import set_aside_earlier_run
 
 SAMPLE_PERIOD = 2.0     # [s] between samples of the links' drop counters
 
@@ -137,6 +138,7 @@ def run(scn, out, env, tag):
     env = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', PYTHONUNBUFFERED='1')
     env.pop('ROS_STATIC_PEERS', None)
     net = netns.Network(tag, scn.hosts())
+    set_aside_earlier_run(out)                 # before run.log: scripts/run would move it too
     os.makedirs(out, exist_ok=True)
     result = dict(scenario=asdict(scn), cut={})
     with net:
