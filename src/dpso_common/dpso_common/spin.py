@@ -158,8 +158,8 @@ def spin(node, stop, executor=None):
 def run_node(make_node, args=None, on_exit=None):
     """main() of every node: init, spin until Ctrl-C, SIGTERM or shutdown, then on_exit(node)
     (e.g. a last write of its counters, a last zero command) while the context is still valid,
-    destroy the node, shut down; exit code 0 (SystemExit from make_node keeps its code), whatever
-stop signals come while it exits."""
+    destroy the node, shut down; exit code 0 (SystemExit from make_node keeps its code),
+    whatever stop signals come while it exits."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignal()
     node = None
