@@ -67,10 +67,10 @@ def params_file(package):
 class LaunchRun:
     def __init__(self, o):
         self.out = os.path.abspath(o['out'])
-        keys = o['key_dir'] and os.path.abspath(o['key_dir'])
-        if keys and (keys + os.sep).startswith(self.out + os.sep) and \
+        given = o['key_dir'] and os.path.abspath(o['key_dir'])
+        if given and (given + os.sep).startswith(self.out + os.sep) and \
                 run_nodes.holds_run(self.out):
-            raise ConfigError(f'key_dir {keys} lies in out {self.out}, whose earlier run a new '
+            raise ConfigError(f'key_dir {given} lies in out {self.out}, whose earlier run a new '
                               'run moves aside: keep the keys outside out')
         self.earlier = run_nodes.set_aside_earlier_run(self.out)    # its new path, or None
         os.makedirs(run_nodes.state_dir(self.out), exist_ok=True)
