@@ -265,7 +265,7 @@ def ensure_runs(conditions, opts, out, jobs, log=print, run=True, done=None, clu
         where = (f'the cluster at {cluster.scheduler.address}' if cluster is not None
                  else f'{jobs} process(es)')
         log(f'{n_all - n_todo} of {n_all} runs already done; running {n_todo} in {len(todo)} '
-            f'batches on {where}')
+            f'batch{"" if len(todo) == 1 else "es"} on {where}')
     try:
         from tqdm import tqdm
     except ImportError:           # pragma: no cover
