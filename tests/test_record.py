@@ -189,6 +189,10 @@ def test_replay_tells_learning_alone_and_team_apart(tmp_path):
     p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300,
                        start_new_session=True)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    # what the learning robots sent while the recorder's settle let them run on is the learning
+    # phase's: none of it reaches the alone phase, where robot 1 is no team member
+    with open(tmp_path / 'summary.json') as f:
+        assert json.load(f)['rejected']['monitor'] == {}
     segs, evals = rp._segments(str(tmp_path / 'bag'))
     last = rp._label(segs, evals)
     assert sorted(last) == ['alone', 'learn', 'team']

@@ -139,3 +139,18 @@ def watch(executor, monitor, phase, check):
             phase.progress()
             shown = time.monotonic()
         check()
+
+
+def drain(executor, monitor, quiet=0.2, limit=2.0):
+    """Hand the monitor what the stopped phase's nodes sent last (statuses of robots that were
+    done, a record still on its way): they are that phase's. Spins until `quiet` wall s pass
+    without a message, at most `limit` s. Without it they would reach the monitor once the next
+    phase has begun, be counted as its own (their stamps, on the old simulator's clock, as its
+    sim time) and as rejections where their robot is not in its team."""
+    end = time.monotonic() + limit
+    heard = time.monotonic()
+    while time.monotonic() < end and time.monotonic() - heard < quiet:
+        before = monitor.callbacks
+        executor.spin_once(timeout_sec=0.05)
+        if monitor.callbacks != before:
+            heard = time.monotonic()

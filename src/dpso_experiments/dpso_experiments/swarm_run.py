@@ -132,6 +132,7 @@ class SwarmRun:
         phases.watch(self.executor, self.monitor, phases.Phase(self.monitor, o, phase),
                      self._check)
         self.procs.stop()
+        phases.drain(self.executor, self.monitor)
 
     def final_protocol(self):
         _, _, w = self.results.selection()
