@@ -31,3 +31,52 @@ def test_fast_dds_reads_the_profile(ros_env, tmp_path):
     assert code == 0 and 'XMLPARSER' in out, out           # the check sees a bad profile
     code, out = participant(ros_env, run_nodes.dds_profiles())
     assert code == 0 and out.strip() == 'up', out
+
+
+LATE = r'''
+import subprocess, sys, threading, time
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+JOINER = """
+import time, rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
+rclpy.init(); n = rclpy.create_node('late_joiner'); t = time.time()
+pub = n.create_publisher(Float64, 'late_join', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+while pub.get_subscription_count() < 1: time.sleep(0.001)
+pub.publish(Float64(data=t))
+time.sleep(5)
+"""
+rclpy.init()
+node = rclpy.create_node('old_timer')
+heard = []
+node.create_subscription(Float64, 'late_join', lambda m: heard.append(time.time() - m.data), QOS)
+ex = SingleThreadedExecutor(); ex.add_node(node)
+threading.Thread(target=ex.spin, daemon=True).start()
+time.sleep(3.5)              # past this participant's initial announcements
+for k in range(int(sys.argv[1])):
+    n0, t0 = len(heard), time.time()
+    p = subprocess.Popen([sys.executable, '-c', JOINER])
+    while len(heard) == n0 and time.time() - t0 < 10:
+        time.sleep(0.005)
+    p.kill(); p.wait()
+print(' '.join(f'{x:.3f}' for x in heard))
+'''
+
+
+def test_a_node_that_joins_a_running_graph_is_heard_within_a_second(ros_env):
+    """A robot of a new phase, a restarted node: its participant joins participants that are
+    past their initial announcements. Fast DDS's default leaves such a pair undiscovered until
+    the old one's next periodic announcement, up to 3 s later (measured here: 9 of 20 joiners
+    took 1.4 to 3.0 s); the profile's 0.5 s period bounds that. Latency: the joiner's creation
+    to its first message's arrival."""
+    p = subprocess.run([sys.executable, '-c', LATE, '10'], capture_output=True, text=True,
+                       timeout=150, env=dict(ros_env, **{run_nodes.DDS_PROFILES:
+                                                         run_nodes.dds_profiles()}))
+    assert p.returncode == 0, p.stderr[-2000:]
+    lat = [float(x) for x in p.stdout.split()]
+    assert len(lat) == 10, p.stdout
+    assert sum(x > 1.0 for x in lat) <= 2, lat
