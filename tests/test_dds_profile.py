@@ -1,6 +1,7 @@
-"""config/fastdds.xml: scripts/run gives it to every process of a run (unless the user set a
-profile of their own), and Fast DDS reads it without complaint (it prints XMLPARSER errors for a
-profile it cannot read, as the bad one here shows)."""
+"""config/fastdds.xml and fastdds_localhost.xml: scripts/run gives one to every process of a run
+(unless the user set a profile of their own), the second with localhost discovery, and Fast DDS
+reads both without complaint (it prints XMLPARSER errors for a profile it cannot read, as the bad
+one here shows)."""
 import subprocess
 import sys
 
@@ -18,19 +19,37 @@ def participant(env, profile):
 
 def test_scripts_run_gives_its_profile_unless_one_is_set(monkeypatch):
     monkeypatch.delenv(run_nodes.DDS_PROFILES, raising=False)
-    assert run.ros_env()[run_nodes.DDS_PROFILES] == run_nodes.dds_profiles()
+    monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
+    local = run.ros_env()[run_nodes.DDS_PROFILES]       # scripts/run's default: LOCALHOST
+    assert local == run_nodes.dds_profiles('LOCALHOST')
+    assert local.endswith('fastdds_localhost.xml')
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')    # robots on other hosts
+    assert run.ros_env()[run_nodes.DDS_PROFILES].endswith('/fastdds.xml')
     monkeypatch.setenv(run_nodes.DDS_PROFILES, '/etc/mine.xml')
     assert run.ros_env()[run_nodes.DDS_PROFILES] == '/etc/mine.xml'
 
 
-def test_fast_dds_reads_the_profile(ros_env, tmp_path):
+def test_only_the_localhost_profile_announces_more_often():
+    """Over a network (the multihost links are rate-limited to 112 kbit/s a robot) the
+    announcements keep Fast DDS's 3 s; the two profiles differ in that only."""
+    net = open(run_nodes.dds_profiles('SUBNET')).read()
+    local = open(run_nodes.dds_profiles('LOCALHOST')).read()
+    assert 'leaseAnnouncement' not in net and 'leaseAnnouncement' in local
+    def lines(text):                    # past the comment; the profile's name aside
+        return [x for x in text[text.index('<dds'):].replace('_localhost', '').splitlines()
+                if 'leaseAnnouncement' not in x]
+    assert lines(local) == lines(net)
+
+
+def test_fast_dds_reads_the_profiles(ros_env, tmp_path):
     bad = tmp_path / 'bad.xml'
     bad.write_text(open(run_nodes.dds_profiles()).read().replace('<count>30</count>',
                                                            '<count>thirty</count>'))
     code, out = participant(ros_env, str(bad))
     assert code == 0 and 'XMLPARSER' in out, out           # the check sees a bad profile
-    code, out = participant(ros_env, run_nodes.dds_profiles())
-    assert code == 0 and out.strip() == 'up', out
+    for discovery in ('SUBNET', 'LOCALHOST'):
+        code, out = participant(ros_env, run_nodes.dds_profiles(discovery))
+        assert code == 0 and out.strip() == 'up', (discovery, out)
 
 
 LATE = r'''
@@ -75,7 +94,7 @@ def test_a_node_that_joins_a_running_graph_is_heard_within_a_second(ros_env):
     to its first message's arrival."""
     p = subprocess.run([sys.executable, '-c', LATE, '10'], capture_output=True, text=True,
                        timeout=150, env=dict(ros_env, **{run_nodes.DDS_PROFILES:
-                                                         run_nodes.dds_profiles()}))
+                                                         run_nodes.dds_profiles('LOCALHOST')}))
     assert p.returncode == 0, p.stderr[-2000:]
     lat = [float(x) for x in p.stdout.split()]
     assert len(lat) == 10, p.stdout

@@ -3,10 +3,8 @@
      this file unless it is set already). A participant announces itself 30 times, 0.1 s apart,
      where Fast DDS's default is 5: a dozen processes starting at once on a small machine miss
      some of each other's first announcements, and without more of them they wait for the next
-     periodic one. That period is 0.5 s, not 3: a participant that joins one already past its
-     first announcements (a phase's new robots and the run's monitor, a restarted node) is
-     otherwise often left unheard until the old one's next one, up to 3 s later. Everything
-     else is Fast DDS's default. -->
+     periodic one (3 s). Everything else is Fast DDS's default. With localhost discovery the
+     run gets fastdds_localhost.xml instead. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <participant profile_name="dpso_run" is_default_profile="true">
@@ -17,7 +15,6 @@
               <count>30</count>
               <period><nanosec>100000000</nanosec></period>
             </initialAnnouncements>
-            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>
       </rtps>

@@ -229,8 +229,9 @@ def _begin(context):
 
 
 def generate_launch_description():
-    dds = [] if run_nodes.DDS_PROFILES in os.environ else [    # as scripts/run: fastdds.xml
-        SetEnvironmentVariable(run_nodes.DDS_PROFILES, run_nodes.dds_profiles())]
+    dds = [] if run_nodes.DDS_PROFILES in os.environ else [    # as scripts/run
+        SetEnvironmentVariable(run_nodes.DDS_PROFILES, run_nodes.dds_profiles(
+            os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')))]
     return LaunchDescription(arguments() + dds + [OpaqueFunction(function=_begin)])
 
 

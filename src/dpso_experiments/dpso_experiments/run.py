@@ -81,11 +81,12 @@ def parse_args(argv=None):
 
 def ros_env():
     """The children's environment: this one, with a random ROS_DOMAIN_ID, localhost discovery
-    and config/fastdds.xml, each unless set already."""
+    and the Fast DDS profile for its discovery range (run_nodes.dds_profiles), each unless set
+    already."""
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 100)))
-    env.setdefault(DDS_PROFILES, dds_profiles())
+    env.setdefault(DDS_PROFILES, dds_profiles(env['ROS_AUTOMATIC_DISCOVERY_RANGE']))
     env['PYTHONUNBUFFERED'] = '1'
     return env
 

@@ -15,11 +15,14 @@ from dpso_robot import spec as robot_spec
 DDS_PROFILES = 'FASTRTPS_DEFAULT_PROFILES_FILE'    # Fast DDS reads its defaults from it
 
 
-def dds_profiles():
-    """config/fastdds.xml of this package: a run's processes get it unless a profile is set
-    (more discovery announcements at start-up)."""
+def dds_profiles(discovery_range=None):
+    """This package's Fast DDS profile for a run's processes, which get it unless a profile is
+    set: config/fastdds.xml (more discovery announcements at start-up), or with
+    ROS_AUTOMATIC_DISCOVERY_RANGE `discovery_range` LOCALHOST config/fastdds_localhost.xml (and
+    every 0.5 s after, so that a node joining later is heard at once)."""
     from ament_index_python.packages import get_package_share_directory
-    return os.path.join(get_package_share_directory('dpso_experiments'), 'config', 'fastdds.xml')
+    name = 'fastdds_localhost.xml' if discovery_range == 'LOCALHOST' else 'fastdds.xml'
+    return os.path.join(get_package_share_directory('dpso_experiments'), 'config', name)
 
 
 PHASES = ('learn', 'alone', 'team')     # learning, then the end protocol's two tests
