@@ -131,6 +131,7 @@ class RobotNode(Node):
         self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose')
         self.relpos = RangeBuffer(RELPOS_KEPT, float(p['relpos_max_age']))
         self._deferred = None            # (reading, wall time) of a reading held back
+        self._repositioning = None       # (reading, future or None): answered once moved
         if float(p['lockstep_wait']) > 0:
             self.create_timer(0.1, self._check_wait,     # lockstep_wait is seconds: 0.1 s will do
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -370,6 +371,10 @@ class RobotNode(Node):
             if stamp == self._deferred[0][0]:
                 return                  # repeated while held back: the answer is still to come
             self._release(force=True)   # a newer reading came: go on without what was missing
+        if self._repositioning is not None:
+            if stamp == self._repositioning[0][0]:
+                return self._ask_reposition()   # repeated while we wait to be moved
+            self._gave_up_reposition()  # a newer reading: the world went on without it
         v = self.stamps.check(stamp, self._now())
         if v.action == REPEAT:                      # the driver repeated a reading: answer again
             return self._publish_cmd(reading, self.last_cmd)
@@ -426,15 +431,51 @@ class RobotNode(Node):
         for _, ev in events:
             self._handle(ev, stamp_msg)
         self.last_cmd = (float(cmd[0, 0]), float(cmd[0, 1]))
-        if repositions and self.reposition.service_is_ready():
+        if repositions:
             # answer this step only once the simulator has moved us, so the run is repeatable
-            req = RandomizePose.Request(robot_id=self.rid)
-            fut = self.reposition.call_async(req)
-            fut.add_done_callback(lambda _f, r=reading: self._publish_cmd(r, self.last_cmd))
+            self._repositioning = (reading, None)
+            self._ask_reposition()
         else:
             self._publish_cmd(reading, self.last_cmd)
         if stamp_msg is not None:
             self._publish_status(stamp_msg)
+
+    def _ask_reposition(self):
+        """Ask the simulator to move us to a random place before the step that answers the
+        reading held in _repositioning; the answer goes out with the response. The lockstep
+        simulator repeats the reading every 0.5 s while it waits for the answer: at each
+        repeat a simulator whose service this node has not discovered yet (start-up with many
+        processes) is asked, and one whose response has not come is asked again (a response
+        can be lost when dozens of robots shuffle at once; the simulator moves a robot once
+        per step however often it is asked)."""
+        reading, fut = self._repositioning
+        if not self.reposition.service_is_ready():
+            self.get_logger().warn('/arena_sim/randomize_pose is not available (yet): the step '
+                                   'is answered once the simulator has moved this robot',
+                                   throttle_duration_sec=5.0)
+            return
+        if fut is not None:
+            self.reposition.remove_pending_request(fut)
+        fut = self.reposition.call_async(RandomizePose.Request(robot_id=self.rid))
+        self._repositioning = (reading, fut)
+        fut.add_done_callback(lambda f, r=reading: self._repositioned(r, f))
+
+    def _repositioned(self, reading, fut):
+        if self._repositioning is not None and self._repositioning[1] is fut:
+            self._repositioning = None
+            self._publish_cmd(reading, self.last_cmd)
+
+    def _gave_up_reposition(self):
+        """A newer reading came while we waited to be moved (real time, or a simulator that
+        stopped waiting for us): go on where we are."""
+        reading, fut = self._repositioning
+        if fut is None:
+            self.get_logger().warn('went on without the random reposition of this shuffle '
+                                   '(/arena_sim/randomize_pose not available)',
+                                   throttle_duration_sec=5.0)
+        else:
+            self.reposition.remove_pending_request(fut)
+        self._repositioning = None
 
     def _set_ranges(self, stamp):
         ranges, age = self.relpos.in_force(stamp)
