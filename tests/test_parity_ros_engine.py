@@ -1,5 +1,7 @@
 """Same weights, seed and start poses: the ROS path (arena_sim + a robot process, lockstep)
 and the headless engine give the same performance numbers (same code, same numbers)."""
+import json
+import subprocess
 import sys
 import time
 
@@ -107,3 +109,21 @@ def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood):
         time.sleep(0.3)
     for r in range(robots):
         assert got[r][:len(want[r])] == want[r], (tmp_path / f'robot_{r}.log').read_text()[-1500:]
+
+
+def test_thirty_robot_processes_learn_the_engines_run(ros_env, tmp_path):
+    """Issue 13's large run through scripts/run's code path: 30 robot processes start on two
+    cores (their discovery takes seconds, and all 30 shuffle, asking to be moved, at the same
+    step) and still give the engine's numbers for the seed, with the lockstep held."""
+    cfg = RunConfig(robots=30, particles=30, iterations=1, eval_seconds=5.0, final=False, seed=0)
+    ref = run_learning(cfg)['history'][-1]
+    cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', '30', '--particles', '30',
+           '--iterations', '1', '--eval-seconds', '5', '--skip-final', '--seed', '0',
+           '--out', str(tmp_path / 'run')]
+    p = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=400,
+                       start_new_session=True)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    s = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    assert s['lockstep']['held'], s['lockstep']
+    assert s['evaluations'] == 30 * 3
+    assert (s['history'][-1]['best'], s['history'][-1]['mean']) == (ref['best'], ref['mean'])
