@@ -92,10 +92,13 @@ def test_swarm_survives_kills_and_bad_input(tmp_path, ros_env, processes):
     assert rc == 0, log_text[-3000:]
     s = read_json(out / 'summary.json')
 
-    # the run completed every iteration; the orchestrator restarted each victim once
+    # the run completed every iteration; the orchestrator restarted each victim once (and
+    # again if it came up deaf: rejoin.py; never another child)
     assert s['status'] == 'completed' and s['iterations_completed'] == ITERATIONS
     assert [h['iteration'] for h in s['history']] == list(range(ITERATIONS + 1))
-    assert s['restarts'] == {name: 1 for name, _ in killed}, s['restarts']
+    again = s['rejoin_retries']
+    assert set(again) <= {name for name, _ in killed}, again
+    assert s['restarts'] == {name: 1 + again.get(name, 0) for name, _ in killed}, s['restarts']
     for name, _ in killed:
         assert 'restarting it' in (out / 'logs' / f'{name}.log').read_text()
     for name in (n for n, _ in killed if n.startswith('robot_')):
@@ -239,3 +242,37 @@ def test_nan_never_enters_a_checkpoint(tmp_path):
     path.write_text(path.read_text().replace(repr(doc['payload']['learner']['radius']), 'NaN', 1))
     with pytest.raises(CorruptStateError):
         load_state(path)
+
+
+def test_a_restarted_robot_that_stays_deaf_is_started_again(tmp_path, ros_env, processes):
+    """A restarted robot can come up hearing nothing (rejoin.py: a Fast DDS shared-memory
+    port taken over from the killed process). Here its first restart is made deaf to the
+    simulator on purpose: scripts/run starts it again after --rejoin-timeout, and the run
+    completes every iteration."""
+    out, starts = tmp_path / 'run', tmp_path / 'starts'
+    starts.mkdir()
+    helper = os.path.join(os.path.dirname(__file__), 'ros_helpers', 'deaf_restart.py')
+    cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', '3', '--particles', '3',
+           '--iterations', '6', '--eval-seconds', '3.0', '--seed', '5', '--skip-final',
+           '--neighborhood', 'lbest', '--on-child-exit', 'restart', '--rejoin-timeout', '4',
+           '--prefix', f'{sys.executable} {helper} {starts} robot_1 {{name}}', '--out', str(out)]
+    with open(tmp_path / 'run.log', 'w') as log:
+        run = processes.start(cmd, stdout=log)
+    try:
+        evals = out / 'state' / 'evaluations_robot_1.csv'
+        wait_for(lambda: evals.exists() and len(evals.read_text().splitlines()) >= 3, 120,
+                 'two evaluations of robot_1', run)
+        kill_child(out, 'robot_1')
+        rc = run.wait(timeout=180)
+    finally:
+        processes.stop_run(run)
+    log_text = (tmp_path / 'run.log').read_text()
+    assert rc == 0, log_text[-3000:]
+    s = read_json(out / 'summary.json')
+    assert s['status'] == 'completed' and s['iterations_completed'] == 6
+    assert s['restarts'] == {'robot_1': 2} and s['rejoin_retries'] == {'robot_1': 1}
+    assert (starts / 'starts_robot_1').read_text() == '3'
+    robot_log = (out / 'logs' / 'robot_1.log').read_text()
+    assert 'has not rejoined the run' in robot_log and 'restarting it again' in robot_log
+    assert robot_log.count('resumed from checkpoint') == 2
+    assert 'has not rejoined the run' in log_text

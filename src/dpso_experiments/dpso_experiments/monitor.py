@@ -6,6 +6,8 @@ It checks everything as strictly as the robots do: the content (dpso_robot.valid
 the sender's signature, rate and replay (dpso_robot.signing); rejected messages are counted
 per reason in `rejected` and never recorded. Memory is bounded: at most `max_records` records
 per robot and phase, bests and positions only for iterations 0..iterations of known particles."""
+import time
+
 import numpy as np
 from rclpy.node import Node
 
@@ -39,6 +41,7 @@ class SwarmMonitor(Node):
         self.bests = {}                # iteration -> {particle: (performance, count, position)}
         self.positions = {}            # iteration -> {particle: position evaluated as 'new'}
         self.status = {}               # robot -> LearningStatus
+        self.heard = {}                # robot -> wall time (monotonic s) of its latest status
         self.callbacks = 0             # messages handled (lets the caller drain its queue)
         self.senders = {}              # robot -> set of robots whose bests it could have heard
         self.sim_time = SimTime()      # sim s each phase covered, over simulator restarts
@@ -136,6 +139,7 @@ class SwarmMonitor(Node):
         self.verifier.commit(m)
         self._stamp(m.header)
         self.status[m.robot_id] = m
+        self.heard[m.robot_id] = time.monotonic()
 
     def done_robots(self):
         return sum(1 for s in self.status.values() if s.phase == LearningStatus.PHASE_DONE)

@@ -25,6 +25,7 @@ class RunResults:
         self.prior = dict(evaluations=[], history=[], best=None, phase_sim={}, rejected={},
                           done=[])
         self.restarts = {}           # child name -> times restarted
+        self.rejoin_retries = {}     # child name -> of those, restarts for not rejoining
         self.changes = []            # --continuous: the arena changes that landed
 
     # --- across processes (the launch path) ----------------------------------------------
@@ -176,7 +177,9 @@ class RunResults:
             sim_seconds=float(sum(self.phase_sim().values())),
             wall_seconds=time.monotonic() - self.wall0,
             history=hist, final=final, evaluations=len(evals),
-            restarts=dict(sorted(self.restarts.items())), rejected=self._rejections(),
+            restarts=dict(sorted(self.restarts.items())),
+            rejoin_retries=dict(sorted(self.rejoin_retries.items())),
+            rejected=self._rejections(),
             lockstep=self.lockstep())
         summary.update(self._timing())
         if final is not None:

@@ -59,6 +59,11 @@ SPEC = Spec(
           '"status": "child failed: ..."; scripts/run exits with code 3), or restart it (a '
           'robot resumes from its checkpoint; arena_sim and relpos_emulator start again; '
           'counted in summary.json "restarts")', choices=('stop', 'restart')),
+    Param('rejoin_timeout', float, 30.0, 'on_child_exit restart: a restarted robot that sends '
+          'no learning status within this many wall s (a simulator: no robot does, within '
+          'this and its startup_timeout) has not rejoined the run and is started again, at '
+          'most 3 times (summary.json "rejoin_retries"); 0 = not watched', 's',
+          lo=0.0, hi=3600.0),
     Param('timeout', float, 3600.0, 'the whole run (scripts/run: exit code 4 past it)', 's',
           lo=1.0, hi=10**7),
     Param('stagger', float, 0.0, 'robot r starts learning r x stagger s later (0 = together)',
@@ -93,9 +98,9 @@ BAG = Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<tim
 # defaults (the paper's 50 iterations; a dead node respawns) and four of its own
 LAUNCH_DEFAULTS = {'iterations': robot.ITERATIONS.default, 'on_child_exit': 'restart'}
 # never-ending learning needs scripts/run, which calls the simulator's set_obstacles service;
-# launch starts its processes itself
+# launch starts its processes itself (and respawns them: no rejoin watch)
 NOT_LAUNCHED = {p.name for p in (CONTINUOUS, OBSTACLES_AT, OBSTACLES_MOVE_AT, OBSTACLES,
-                                 OBSTACLE_RADIUS)} | {'fork_server'}
+                                 OBSTACLE_RADIUS)} | {'fork_server', 'rejoin_timeout'}
 LAUNCH = Spec(
     *(p.but(default=LAUNCH_DEFAULTS[p.name]) if p.name in LAUNCH_DEFAULTS else p for p in SPEC
       if p.name not in NOT_LAUNCHED),

@@ -7,6 +7,7 @@ import json
 import os
 import shutil
 import signal
+import subprocess
 import time
 
 import rclpy
@@ -14,6 +15,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 from tqdm import tqdm
 
+from arena_sim import spec as sim_spec
 from dpso_robot.signing import provision_run
 from dpso_common.spin import make_executor
 
@@ -21,6 +23,7 @@ from . import phases, protocol, run_nodes
 from .arena_changes import ArenaChangeRequests, RefusedChange
 from .monitor import SwarmMonitor
 from .processes import ProcessGroup, executable
+from .rejoin import RejoinWatch
 from .results import RunResults
 
 
@@ -64,6 +67,9 @@ class SwarmRun:
         self.run_nonce = provision_run(self.key_dir, opts.robots)
         self.arena_plan = run_nodes.arena_plan(vars(opts))    # --continuous: {iteration: posts}
         self.arena_changes = None                            # its ArenaChangeRequests
+        self.rejoin = RejoinWatch(                          # restarted children (rejoin.py)
+            opts.rejoin_timeout, sim_grace=sim_spec.SPEC['startup_timeout'].default,
+            retries=self.results.rejoin_retries)
 
     def _write_pids(self):
         """out/pids.json: {child name: pid (= its process group)} of the children running now,
@@ -94,7 +100,8 @@ class SwarmRun:
         """Handle children that exit: with --on-child-exit restart every child (robots,
         arena_sim, relpos_emulator) is started again with the same arguments (a robot resumes
         from its checkpoint, the simulator starts again at sim time 0 and the robots take it as
-        a new time base); with stop the run ends (exit code 3)."""
+        a new time base); with stop the run ends (exit code 3). A restarted robot or simulator
+        that has not rejoined within --rejoin-timeout is started again (rejoin.py)."""
         if self.interrupted:
             raise KeyboardInterrupt
         if self.arena_changes and self.monitor.phase == 'learn':
@@ -105,21 +112,39 @@ class SwarmRun:
         if time.monotonic() > self.wall0 + self.o.timeout:
             raise TimeoutError(f'run exceeded --timeout {self.o.timeout:g} s')
         for name, rc in self.procs.exited():
-            if self.o.on_child_exit == 'restart':
-                what = 'from its checkpoint' if name.startswith('robot_') else \
-                    'with the same arguments'
-                msg = f'{name} exited with code {rc}: restarting it {what}'
-                tqdm.write(msg)
-                self.procs.note(name, f'--- scripts/run: {msg} ---')
-                self.results.restarts[name] = self.results.restarts.get(name, 0) + 1
-                if name == 'arena_sim':
-                    if self.arena_changes:
-                        self.arena_changes.simulator_restarted(self.monitor.last_stamp)
-                    self.monitor.simulator_restarted()
-                self.procs.restart(name)
-            else:
+            if self.o.on_child_exit != 'restart':
                 raise ChildFailed(f'{name} exited with code {rc} '
                                   f'(log: {self.procs.children[name].log_path})')
+            what = 'from its checkpoint' if name.startswith('robot_') else \
+                'with the same arguments'
+            self._restart(name, f'{name} exited with code {rc}: restarting it {what}')
+        now = time.monotonic()
+        for name in self.rejoin.overdue(now, self.monitor.heard):
+            waited = now - self.rejoin.pending[name]
+            if not self.rejoin.retry(name):
+                raise ChildFailed(f'{name} was restarted and has not rejoined the run, '
+                                  f'{self.rejoin.max_retries} times again either (log: '
+                                  f'{self.procs.children[name].log_path})')
+            self.procs.kill(name)
+            try:
+                self.procs.children[name].proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                pass
+            self._restart(name, f'{name} has not rejoined the run {waited:.0f} s after its '
+                                f'restart (--rejoin-timeout {self.o.rejoin_timeout:g} s'
+                                f'{" + its startup_timeout" if name == "arena_sim" else ""}): '
+                                'restarting it again')
+
+    def _restart(self, name, msg):
+        tqdm.write(msg)
+        self.procs.note(name, f'--- scripts/run: {msg} ---')
+        self.results.restarts[name] = self.results.restarts.get(name, 0) + 1
+        if name == 'arena_sim':
+            if self.arena_changes:
+                self.arena_changes.simulator_restarted(self.monitor.last_stamp)
+            self.monitor.simulator_restarted()
+        self.procs.restart(name)
+        self.rejoin.restarted(name, time.monotonic())
 
     # --- phases ----------------------------------------------------------------------
     def run_phase(self, phase, weights=None):
@@ -132,6 +157,7 @@ class SwarmRun:
         phases.watch(self.executor, self.monitor, phases.Phase(self.monitor, o, phase),
                      self._check)
         self.procs.stop()
+        self.rejoin.clear()
         phases.drain(self.executor, self.monitor)
 
     def final_protocol(self):

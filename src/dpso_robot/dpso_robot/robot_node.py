@@ -140,6 +140,7 @@ class RobotNode(Node):
                                  future_tolerance=float(p['future_tolerance']))
         self.last_cmd = (0.0, 0.0)
         self.readings = 0
+        self.standing = 0                # readings before start_time (stood still)
         self.time_base_resets = 0
         self.gaps_bridged = 0            # short gaps in the readings, the evaluation went on
         self.gaps_restarted = 0          # longer ones: the evaluation restarted
@@ -406,8 +407,12 @@ class RobotNode(Node):
                                    f'({v.bridged} readings unscored, {self.gaps_bridged} so far)',
                                    throttle_duration_sec=5.0)
             self.stepper.skip_readings(0, v.bridged)
-        if v.action == STAND_STILL:                 # not started yet
-            return self._publish_cmd(reading, (0.0, 0.0))
+        if v.action == STAND_STILL:                 # not started yet: still, and seen
+            self._publish_cmd(reading, (0.0, 0.0))
+            self.standing += 1
+            if self.standing % int(self.p['status_every']) == 0:
+                self._publish_status(Time(sec=sec, nanosec=nanosec), waiting=True)
+            return
         if self._must_wait(stamp):
             self._deferred = (reading, time.monotonic())
             return
@@ -556,20 +561,24 @@ class RobotNode(Node):
         m.header.stamp = stamp
         return m
 
-    def _publish_status(self, stamp):
-        seg = self.stepper.segments[0]
+    def _publish_status(self, stamp, waiting=False):
+        """waiting: before start_time (PHASE_WAITING; the orchestrator sees it alive)."""
+        seg = self.stepper.segments[0]      # None before the start
         m = LearningStatus(robot_id=self.rid, iterations_total=int(self.p['iterations']))
         m.header.stamp = stamp
-        m.phase = PHASE[seg.kind]
-        if seg.kind == 'shuffle' and seg.exchange:
-            m.phase = LearningStatus.PHASE_EXCHANGING
-        if seg.kind == 'evaluate' and seg.eval_kind in ('select', 'fixed'):
-            m.phase = (LearningStatus.PHASE_SELECTING if seg.eval_kind == 'select'
-                       else LearningStatus.PHASE_TESTING)
-        m.particle_id = NO_PARTICLE if seg.particle_id < 0 else int(seg.particle_id)
-        m.evaluation_kind = KIND_CODE.get(seg.eval_kind, 2)
+        if waiting or seg is None:
+            m.phase, m.particle_id = LearningStatus.PHASE_WAITING, NO_PARTICLE
+        else:
+            m.phase = PHASE[seg.kind]
+            if seg.kind == 'shuffle' and seg.exchange:
+                m.phase = LearningStatus.PHASE_EXCHANGING
+            if seg.kind == 'evaluate' and seg.eval_kind in ('select', 'fixed'):
+                m.phase = (LearningStatus.PHASE_SELECTING if seg.eval_kind == 'select'
+                           else LearningStatus.PHASE_TESTING)
+            m.particle_id = NO_PARTICLE if seg.particle_id < 0 else int(seg.particle_id)
+            m.evaluation_kind = KIND_CODE.get(seg.eval_kind, 2)
         m.elapsed = float(self.stepper.count[0] * float(self.p['control_dt']))
-        m.current_performance = self.stepper.current_performance(0)
+        m.current_performance = 0.0 if seg is None else self.stepper.current_performance(0)
         if self.learner is not None:
             m.iteration = int(self.learner.iteration)
             best = self.learner.best_record()
