@@ -8,12 +8,16 @@ the final selection in OUT/state/results.json); after the last phase the launch 
 Node parameters: the installed config/<node>.yaml of each package first, the launch
 arguments over them. on_child_exit:=restart respawns a node that dies (a robot resumes from its
 checkpoint in OUT/state; a simulator's new clock is the results node's new time base, from
-OUT/state/restarts.json; counted in summary.json "restarts"); stop ends the run.
+OUT/state/restarts.json; counted in summary.json "restarts"), and kills a respawned robot or
+simulator that has not rejoined within rejoin_timeout so that it is respawned again (rejoin.py;
+what the results node has heard: OUT/state/heard.json); stop ends the run.
 Imports launch and launch_ros: only where they are installed (a ROS 2 Jazzy install)."""
 import json
 import os
 import shlex
 import shutil
+import signal
+import time
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from launch import LaunchDescription
@@ -21,21 +25,24 @@ from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFun
                             RegisterEventHandler, SetEnvironmentVariable, TimerAction)
 from launch.event_handlers import OnProcessExit, OnProcessStart
 from launch.events import Shutdown, matches_action
-from launch.events.process import ShutdownProcess
+from launch.events.process import ShutdownProcess, SignalProcess
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from arena_sim import spec as sim_spec
 from dpso_common.config import ConfigError
 from dpso_robot.signing import provision_run
 
 from . import run_nodes
 from .processes import prefix_argv
+from .rejoin import RejoinWatch
 from .results import RunResults
 from .spec import LAUNCH, check, launch_text
 
 RESPAWN_DELAY = 1.0     # [s] of wall time before a dead node is started again
 RECORDER_STOP = 60.0    # [s] the recorder gets to drain its queues and close the bag
 RESULTS_STOP = 60.0     # [s] the results node gets for its last writes (pictures)
+REJOIN_CHECK = 1.0      # [s] of wall time between looks at who has rejoined
 PARAMS_FILES = {'arena_sim': 'arena_sim', 'relpos_emulator': 'relpos_emulator',
                 'dpso_robot': 'dpso_robot'}     # package -> its config/<node>.yaml
 
@@ -89,11 +96,13 @@ class LaunchRun:
         self.restarts = {}
         self.next_phase = None   # (phase, nodes left to exit) while a phase is ending
         self.ending = False      # the phase running now is being stopped
+        self.rejoin = RejoinWatch(o['rejoin_timeout'],
+                                  sim_grace=sim_spec.SPEC['startup_timeout'].default)
 
     # --- nodes ---------------------------------------------------------------------------
-    def _node(self, spec):
+    def _node(self, spec, respawned=False):
         """A node action from (child name, package, executable, parameters, extra), with the
-        handlers that follow its process."""
+        handlers that follow its process (a respawned one owes a rejoin once it runs)."""
         name, package, executable, params, kw = spec
         if self.o.get('prefix'):      # launch_ros runs it as shell words before the command
             kw = dict(kw, prefix=' '.join(shlex.quote(w) for w in
@@ -102,8 +111,11 @@ class LaunchRun:
                     parameters=params_file(package) + [params], **kw)
         self.spec_of[node] = spec
         self.phase_nodes.append(node)
-        return [RegisterEventHandler(OnProcessStart(
-                    target_action=node, on_start=lambda e, c: self.running.add(e.action))),
+        def started(event, context):
+            self.running.add(event.action)
+            if respawned:
+                self.rejoin.restarted(name, time.monotonic())
+        return [RegisterEventHandler(OnProcessStart(target_action=node, on_start=started)),
                 RegisterEventHandler(OnProcessExit(target_action=node,
                                                    on_exit=self._child_exited)),
                 node]
@@ -186,7 +198,40 @@ class LaunchRun:
     def _respawn(self, context, spec):
         if context.is_shutdown or self.ending:   # its phase has ended meanwhile
             return None
-        return self._node(spec)
+        return self._node(spec, respawned=True)
+
+    def watch_rejoins(self, context=None):
+        """Every REJOIN_CHECK s: a respawned robot or simulator overdue (rejoin.py) is killed,
+        and so respawned again; past its retries the run stops."""
+        if context is not None and context.is_shutdown:
+            return None
+        actions = []
+        heard = {int(k): v for k, v in
+                 (_load_json(run_nodes.heard_path(self.out)) or {}).items()}
+        now = time.monotonic()
+        for name in self.rejoin.overdue(now, heard):
+            waited = now - self.rejoin.pending.pop(name)
+            node = next((n for n in self.phase_nodes if self.spec_of[n][0] == name and
+                         n in self.running), None)
+            if node is None:
+                continue
+            if not self.rejoin.retry(name):
+                why = (f'{name} was respawned and has not rejoined the run, '
+                       f'{self.rejoin.max_retries} times again either')
+                with open(run_nodes.failure_path(self.out), 'w') as f:
+                    f.write(why + '\n')
+                return [LogInfo(msg=why), _failed(why)]
+            with open(run_nodes.rejoin_retries_path(self.out), 'w') as f:
+                json.dump(self.rejoin.retries, f)
+            actions += [LogInfo(msg=f'{name} has not rejoined the run {waited:.0f} s after its '
+                                    f'respawn (rejoin_timeout {self.rejoin.timeout:g} s): '
+                                    'killing it, to be respawned again'),
+                        EmitEvent(event=SignalProcess(signal_number=signal.SIGKILL,
+                                                      process_matcher=matches_action(node)))]
+        if self.rejoin.timeout <= 0:
+            return actions
+        return actions + [TimerAction(period=REJOIN_CHECK, actions=[
+            OpaqueFunction(function=self.watch_rejoins)])]
 
     def _phase_done(self, event, context, phase):
         if context.is_shutdown:
@@ -204,6 +249,7 @@ class LaunchRun:
         nodes = list(self.phase_nodes)
         self.stopping.update(nodes)
         self.ending = True
+        self.rejoin.clear()
         left = {n for n in nodes if n in self.running}
         nxt = order[order.index(phase) + 1]
         stops = [EmitEvent(event=ShutdownProcess(process_matcher=matches_action(n)))
@@ -225,7 +271,8 @@ class LaunchRun:
 def _begin(context):
     run = LaunchRun(values(context))
     moved = [LogInfo(msg=f'{run.out} held an earlier run: moved to {run.earlier}')]
-    return (moved if run.earlier else []) + run.phase('learn')
+    watch = run.watch_rejoins() if run.o['on_child_exit'] == 'restart' else []
+    return (moved if run.earlier else []) + run.phase('learn') + watch
 
 
 def generate_launch_description():
@@ -233,6 +280,14 @@ def generate_launch_description():
         SetEnvironmentVariable(run_nodes.DDS_PROFILES, run_nodes.dds_profiles(
             os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')))]
     return LaunchDescription(arguments() + dds + [OpaqueFunction(function=_begin)])
+
+
+def _load_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
 
 
 class RunFailed(RuntimeError):

@@ -80,14 +80,27 @@ class PhaseResults:
                                max_records=2 * o['final_test_repeats'])
         self.results.monitor = self.monitor
         self.sim_restarts = SimRestarts(run_nodes.restarts_path(out))
+        self.heard_written = (None, 0.0)     # (what, when) heard.json last said
 
     def check(self):
         if self.stop:
             raise KeyboardInterrupt
         for _ in range(self.sim_restarts.new()):    # its clock starts again at 0
             self.monitor.simulator_restarted()
+        self._write_heard()
         if time.monotonic() > self.results.wall0 + self.o['timeout']:
             raise TimeoutError(f"run exceeded timeout {self.o['timeout']:g} s")
+
+    def _write_heard(self):
+        """OUT/state/heard.json for the launch file's rejoin watch, at most twice a second."""
+        heard, now = dict(self.monitor.heard), time.monotonic()
+        if heard == self.heard_written[0] or now - self.heard_written[1] < 0.5:
+            return
+        path = run_nodes.heard_path(self.out)
+        with open(path + '.tmp', 'w') as f:
+            json.dump(heard, f)
+        os.replace(path + '.tmp', path)
+        self.heard_written = (heard, now)
 
     def run(self, executor):
         log = self.node.get_logger()
@@ -107,6 +120,7 @@ class PhaseResults:
         except TimeoutError as e:
             code, status = 4, str(e)
         self.results.restarts = _load(run_nodes.restarts_path(self.out), {})
+        self.results.rejoin_retries = _load(run_nodes.rejoin_retries_path(self.out), {})
         self.results.write(status, final)
         if status == 'running':
             self.results.save(done=self.phase)   # the next phase's process goes on from here

@@ -188,6 +188,17 @@ def restarts_path(out):
     return os.path.join(state_dir(out), 'restarts.json')
 
 
+def rejoin_retries_path(out):
+    """{child name: respawns for not rejoining}, kept by the launch file (rejoin.py)."""
+    return os.path.join(state_dir(out), 'rejoin_retries.json')
+
+
+def heard_path(out):
+    """{robot id: wall time (monotonic s) of its latest status}, the results node's, for the
+    launch file's rejoin watch."""
+    return os.path.join(state_dir(out), 'heard.json')
+
+
 def failure_path(out):
     """Why the launch stopped the run (a child failed), for summary.json's status."""
     return os.path.join(state_dir(out), 'failure.txt')

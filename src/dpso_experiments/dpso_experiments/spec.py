@@ -98,9 +98,9 @@ BAG = Param('bag', str, '', 'record: the bag directory ("" = rosbag2_<date>-<tim
 # defaults (the paper's 50 iterations; a dead node respawns) and four of its own
 LAUNCH_DEFAULTS = {'iterations': robot.ITERATIONS.default, 'on_child_exit': 'restart'}
 # never-ending learning needs scripts/run, which calls the simulator's set_obstacles service;
-# launch starts its processes itself (and respawns them: no rejoin watch)
+# launch starts its processes itself
 NOT_LAUNCHED = {p.name for p in (CONTINUOUS, OBSTACLES_AT, OBSTACLES_MOVE_AT, OBSTACLES,
-                                 OBSTACLE_RADIUS)} | {'fork_server', 'rejoin_timeout'}
+                                 OBSTACLE_RADIUS)} | {'fork_server'}
 LAUNCH = Spec(
     *(p.but(default=LAUNCH_DEFAULTS[p.name]) if p.name in LAUNCH_DEFAULTS else p for p in SPEC
       if p.name not in NOT_LAUNCHED),
