@@ -207,7 +207,7 @@ class LaunchRun:
             return None
         actions = []
         heard = {int(k): v for k, v in
-                 (_load_json(run_nodes.heard_path(self.out)) or {}).items()}
+                 run_nodes.load_state_file(run_nodes.heard_path(self.out), {}).items()}
         now = time.monotonic()
         for name in self.rejoin.overdue(now, heard):
             waited = now - self.rejoin.pending.pop(name)
@@ -280,14 +280,6 @@ def generate_launch_description():
         SetEnvironmentVariable(run_nodes.DDS_PROFILES, run_nodes.dds_profiles(
             os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')))]
     return LaunchDescription(arguments() + dds + [OpaqueFunction(function=_begin)])
-
-
-def _load_json(path):
-    try:
-        with open(path) as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return None
 
 
 class RunFailed(RuntimeError):

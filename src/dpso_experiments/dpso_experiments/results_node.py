@@ -29,15 +29,6 @@ def last_phase(o):
     return 'learn' if run_nodes.final_select(o) == 0 else 'team'
 
 
-def _load(path, default):
-    """A JSON file's content, default where it is missing or broken."""
-    try:
-        with open(path) as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return default
-
-
 class SimRestarts:
     """The simulator's respawns as the launch file counts them (OUT/state/restarts.json,
     written when it sees the simulator die, RESPAWN_DELAY before the new one starts): new()
@@ -49,7 +40,7 @@ class SimRestarts:
 
     def _count(self):
         try:
-            n = _load(self.path, {}).get('arena_sim', 0)
+            n = run_nodes.load_state_file(self.path, {}).get('arena_sim', 0)
         except AttributeError:          # not a JSON object
             return 0
         return n if isinstance(n, int) and n >= 0 else 0
@@ -63,7 +54,7 @@ class SimRestarts:
 class PhaseResults:
     def __init__(self, node, out, phase, stop):
         self.node, self.out, self.phase, self.stop = node, out, phase, stop
-        self.o = _load(run_nodes.options_path(out), None)
+        self.o = run_nodes.load_state_file(run_nodes.options_path(out), None)
         if self.o is None:
             raise ConfigError(f'out: no run options in {run_nodes.options_path(out)} '
                               '(swarm.launch.py writes them)')
@@ -119,8 +110,9 @@ class PhaseResults:
                 status = f'child failed: {failure}'
         except TimeoutError as e:
             code, status = 4, str(e)
-        self.results.restarts = _load(run_nodes.restarts_path(self.out), {})
-        self.results.rejoin_retries = _load(run_nodes.rejoin_retries_path(self.out), {})
+        load, out = run_nodes.load_state_file, self.out
+        self.results.restarts = load(run_nodes.restarts_path(out), {})
+        self.results.rejoin_retries = load(run_nodes.rejoin_retries_path(out), {})
         self.results.write(status, final)
         if status == 'running':
             self.results.save(done=self.phase)   # the next phase's process goes on from here

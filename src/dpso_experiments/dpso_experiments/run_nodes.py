@@ -6,6 +6,7 @@ same nodes with the same parameters. Pure Python: no ROS, no launch.
 OUT's layout: state/ (checkpoints, evaluation logs, rejection counts), state/taps/ (the
 simulator's record of its streams, --record), poses/<phase>.f64 (ground truth), keys/ (the
 run's signing keys), logs/ (scripts/run: one log per process), bag/ (--record)."""
+import json
 import os
 
 from dpso_common import seeds
@@ -186,6 +187,16 @@ def lockstep_path(out, name):
 def restarts_path(out):
     """{child name: times respawned}, kept by the launch file (summary.json "restarts")."""
     return os.path.join(state_dir(out), 'restarts.json')
+
+
+def load_state_file(path, default):
+    """A JSON file of OUT/state (the launch file's and the results node's), default where it
+    is missing or half written."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return default
 
 
 def rejoin_retries_path(out):
