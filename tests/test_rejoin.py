@@ -19,8 +19,8 @@ def test_a_robot_rejoins_with_its_own_status_after_its_restart():
     assert w.overdue(140.0, heard) == [] and w.pending == {}
 
 
-def test_the_simulator_rejoins_with_any_robot_status_and_waits_for_owed_robots():
-    w = RejoinWatch(timeout=30.0)
+def test_the_simulator_rejoins_with_any_robot_status_and_a_deaf_robot_goes_first():
+    w = RejoinWatch(timeout=30.0, sim_grace=60.0)
     w.restarted('arena_sim', 100.0)
     w.restarted('robot_1', 101.0)
     heard = {0: 90.0, 1: 90.0}
@@ -30,6 +30,17 @@ def test_the_simulator_rejoins_with_any_robot_status_and_waits_for_owed_robots()
     assert w.overdue(140.0, heard) == []
     heard[1] = 141.0                            # it answers: the simulator's readings got out
     assert w.overdue(200.0, heard) == [] and w.pending == {}
+
+
+def test_a_deaf_simulator_is_started_again_though_robots_it_keeps_silent_are_owed():
+    w = RejoinWatch(timeout=30.0, sim_grace=60.0)
+    w.restarted('robot_3', 99.0)
+    w.restarted('arena_sim', 100.0)
+    assert w.overdue(129.0, {}) == ['robot_3']
+    w.restarted('robot_3', 129.0)
+    assert w.overdue(159.0, {}) == ['robot_3']
+    w.restarted('robot_3', 159.0)
+    assert w.overdue(190.0, {}) == ['arena_sim', 'robot_3']
 
 
 def test_a_deaf_simulator_alone_is_overdue_after_its_own_startup_wait_too():

@@ -6,11 +6,10 @@ write to the old one (eProsima/Fast-DDS#5053, #5469; once in a CI run, the resta
 heard nothing for 10 minutes). Nothing inside the child can see that, so the orchestrator
 watches: a restarted robot has rejoined once its learning status reaches the monitor (it read
 the simulator's readings, and its messages get out); a restarted simulator once any robot's
-status comes after its start (its readings reach the robots), judged only while no restarted
-robot is owed a rejoin (a simulator waiting for a deaf robot hears nobody either) and given its
-own `startup_timeout` more (it waits that long for every robot before it starts). One that has
-not rejoined within `rejoin_timeout` wall seconds is killed and started again, at most
-`max_retries` times.
+status comes after its start (its readings reach the robots). One that has not rejoined within
+`rejoin_timeout` wall seconds is killed and started again, at most `max_retries` times; a
+simulator gets its own `startup_timeout` more (it waits that long for every robot before it
+starts, and one deaf robot keeps every status back: that robot is started again first).
 The relative-positioning emulator is not watched: nothing the monitor hears shows it working.
 """
 from dataclasses import dataclass, field
@@ -54,9 +53,8 @@ class RejoinWatch:
         (the others that rejoined are let go)."""
         for name in [n for n in self.pending if self.rejoined(n, heard)]:
             del self.pending[name]
-        robots_owed = any(robot_of(n) is not None for n in self.pending)
         return [n for n, t in sorted(self.pending.items(), key=lambda kv: kv[1])
-                if now - t >= self.allowed(n) and not (n == 'arena_sim' and robots_owed)]
+                if now - t >= self.allowed(n)]
 
     def allowed(self, name):
         """[s] of wall time name has to rejoin."""
