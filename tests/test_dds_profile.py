@@ -53,8 +53,9 @@ def test_fast_dds_reads_the_profiles(ros_env, tmp_path):
 
 
 LATE = r'''
-import subprocess, sys, threading, time
+import os, subprocess, sys, threading, time
 import rclpy
+from dpso_experiments.shm import PortReservation
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
@@ -75,13 +76,16 @@ heard = []
 node.create_subscription(Float64, 'late_join', lambda m: heard.append(time.time() - m.data), QOS)
 ex = SingleThreadedExecutor(); ex.add_node(node)
 threading.Thread(target=ex.spin, daemon=True).start()
+ports = PortReservation(os.environ['ROS_DOMAIN_ID'])
 time.sleep(3.5)              # past this participant's initial announcements
 for k in range(int(sys.argv[1])):
     n0, t0 = len(heard), time.time()
-    p = subprocess.Popen([sys.executable, '-c', JOINER])
+    p = subprocess.Popen([sys.executable, '-c', JOINER], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)   # a held port's Fast DDS error line
     while len(heard) == n0 and time.time() - t0 < 10:
         time.sleep(0.005)
     p.kill(); p.wait()
+    ports.hold_free()       # as scripts/run does before it restarts a killed child
 print(' '.join(f'{x:.3f}' for x in heard))
 '''
 
@@ -91,7 +95,9 @@ def test_a_node_that_joins_a_running_graph_is_heard_within_a_second(ros_env):
     past their initial announcements. Fast DDS's default leaves such a pair undiscovered until
     the old one's next periodic announcement, up to 3 s later (measured here: 9 of 20 joiners
     took 1.4 to 3.0 s); the profile's 0.5 s period bounds that. Latency: the joiner's creation
-    to its first message's arrival."""
+    to its first message's arrival. Each joiner is killed once heard, and the ports it leaves
+    are held before the next starts, as scripts/run does (shm.PortReservation; without,
+    some joiners took the dead one's port and were heard late, or not within 10 s)."""
     p = subprocess.run([sys.executable, '-c', LATE, '10'], capture_output=True, text=True,
                        timeout=150, env=dict(ros_env, **{run_nodes.DDS_PROFILES:
                                                          run_nodes.dds_profiles('LOCALHOST')}))

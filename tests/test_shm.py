@@ -32,3 +32,37 @@ def test_only_old_unlocked_files_go(tmp_path):
     assert clean_stale_fastdds_shm(str(tmp_path), now=now) == 1     # the lock was let go
     assert clean_stale_fastdds_shm(str(tmp_path), now=now + 3600) == 1   # grown old
     assert os.listdir(tmp_path) == ['other_file_el']
+
+
+def _port(d, port):
+    (d / f'fastrtps_port{port}').write_bytes(b'x')
+    (d / f'fastrtps_port{port}_el').write_bytes(b'x')
+
+
+def test_a_reservation_holds_the_domains_free_ports_only(tmp_path):
+    from dpso_experiments.shm import PortReservation, domain_ports
+    assert domain_ports(3) == range(8150, 8400)          # 7400 + 250 d, 250 numbers
+    for port in (8160, 8161, 8163, 7410, 8400):          # 7410, 8400: domains 0 and 4
+        _port(tmp_path, port)
+    live = os.open(tmp_path / 'fastrtps_port8163_el', os.O_RDONLY)
+    fcntl.flock(live, fcntl.LOCK_EX)                     # a live listener's
+    res = PortReservation(3, shm_dir=str(tmp_path), limit=3)
+    try:
+        assert res.hold_free() == [8160, 8161]
+        assert res.hold_free() == []                     # held already
+        # a new process of the domain (as Fast DDS does) cannot lock them
+        probe = os.open(tmp_path / 'fastrtps_port8160_el', os.O_RDONLY)
+        try:
+            fcntl.flock(probe, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            raise AssertionError('a held port could be locked')
+        except BlockingIOError:
+            pass
+        finally:
+            os.close(probe)
+        os.close(live)                                   # that process died too
+        _port(tmp_path, 8165)
+        assert res.hold_free() == [8163, 8165]
+        assert list(res.held) == [8161, 8163, 8165]      # at most 3: the oldest let go
+    finally:
+        res.release()
+    assert res.held == {}

@@ -37,6 +37,7 @@ from . import run_nodes
 from .processes import prefix_argv
 from .rejoin import RejoinWatch
 from .results import RunResults
+from .shm import PortReservation
 from .spec import LAUNCH, check, launch_text
 
 RESPAWN_DELAY = 1.0     # [s] of wall time before a dead node is started again
@@ -98,6 +99,7 @@ class LaunchRun:
         self.ending = False      # the phase running now is being stopped
         self.rejoin = RejoinWatch(o['rejoin_timeout'],
                                   sim_grace=sim_spec.SPEC['startup_timeout'].default)
+        self.ports = PortReservation(os.environ.get('ROS_DOMAIN_ID') or 0)   # on respawns
 
     # --- nodes ---------------------------------------------------------------------------
     def _node(self, spec, respawned=False):
@@ -187,6 +189,7 @@ class LaunchRun:
             what = 'from its checkpoint' if name.startswith('robot_') else \
                 'with the same parameters'
             self.phase_nodes.remove(node)
+            self.ports.hold_free()      # the dead node's ports: the new one takes others
             return [LogInfo(msg=f'{name} exited with code {rc}: respawning it {what}'),
                     TimerAction(period=RESPAWN_DELAY, actions=[OpaqueFunction(
                         function=lambda c: self._respawn(c, spec))])]

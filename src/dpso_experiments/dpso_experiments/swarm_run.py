@@ -25,6 +25,7 @@ from .monitor import SwarmMonitor
 from .processes import ProcessGroup, executable
 from .rejoin import RejoinWatch
 from .results import RunResults
+from .shm import PortReservation
 
 
 def ros_args(params):
@@ -67,6 +68,7 @@ class SwarmRun:
         self.run_nonce = provision_run(self.key_dir, opts.robots)
         self.arena_plan = run_nodes.arena_plan(vars(opts))    # --continuous: {iteration: posts}
         self.arena_changes = None                            # its ArenaChangeRequests
+        self.ports = PortReservation(env.get('ROS_DOMAIN_ID') or 0)   # shm.py, on restarts
         self.rejoin = RejoinWatch(                          # restarted children (rejoin.py)
             opts.rejoin_timeout, sim_grace=sim_spec.SPEC['startup_timeout'].default,
             retries=self.results.rejoin_retries)
@@ -143,6 +145,7 @@ class SwarmRun:
             if self.arena_changes:
                 self.arena_changes.simulator_restarted(self.monitor.last_stamp)
             self.monitor.simulator_restarted()
+        self.ports.hold_free()          # the dead child's ports: the new one takes others
         self.procs.restart(name)
         self.rejoin.restarted(name, time.monotonic())
 
