@@ -244,35 +244,44 @@ def test_nan_never_enters_a_checkpoint(tmp_path):
         load_state(path)
 
 
-def test_a_restarted_robot_that_stays_deaf_is_started_again(tmp_path, ros_env, processes):
-    """A restarted robot can come up hearing nothing (rejoin.py: a Fast DDS shared-memory
+@pytest.mark.parametrize('victim, neighborhood, iterations, timeout', [
+    ('robot_1', 'lbest', 6, 4),
+    # a lockstep robot holds a segment end 5 s for relative positions: a healthy emulator
+    # started then shows its first round only after that hold
+    ('relpos_emulator', 'model_b', 10, 8)])
+def test_a_restarted_child_that_stays_deaf_is_started_again(tmp_path, ros_env, processes, victim,
+                                                            neighborhood, iterations, timeout):
+    """A restarted child can come up hearing nothing (rejoin.py: a Fast DDS shared-memory
     port taken over from the killed process). Here its first restart is made deaf to the
-    simulator on purpose: scripts/run starts it again after --rejoin-timeout, and the run
-    completes every iteration."""
+    simulator on purpose (a robot to its readings, the emulator to the true poses): scripts/run
+    starts it again after --rejoin-timeout, sees the third start rejoin, and the run completes
+    every iteration."""
     out, starts = tmp_path / 'run', tmp_path / 'starts'
     starts.mkdir()
     helper = os.path.join(os.path.dirname(__file__), 'ros_helpers', 'deaf_restart.py')
     cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', '3', '--particles', '3',
-           '--iterations', '6', '--eval-seconds', '3.0', '--seed', '5', '--skip-final',
-           '--neighborhood', 'lbest', '--on-child-exit', 'restart', '--rejoin-timeout', '4',
-           '--prefix', f'{sys.executable} {helper} {starts} robot_1 {{name}}', '--out', str(out)]
+           '--iterations', str(iterations), '--eval-seconds', '3.0', '--seed', '5',
+           '--skip-final', '--neighborhood', neighborhood, '--on-child-exit', 'restart',
+           '--rejoin-timeout', str(timeout),
+           '--prefix', f'{sys.executable} {helper} {starts} {victim} {{name}}', '--out', str(out)]
     with open(tmp_path / 'run.log', 'w') as log:
         run = processes.start(cmd, stdout=log)
     try:
         evals = out / 'state' / 'evaluations_robot_1.csv'
         wait_for(lambda: evals.exists() and len(evals.read_text().splitlines()) >= 3, 120,
                  'two evaluations of robot_1', run)
-        kill_child(out, 'robot_1')
+        kill_child(out, victim)
         rc = run.wait(timeout=180)
     finally:
         processes.stop_run(run)
     log_text = (tmp_path / 'run.log').read_text()
     assert rc == 0, log_text[-3000:]
     s = read_json(out / 'summary.json')
-    assert s['status'] == 'completed' and s['iterations_completed'] == 6
-    assert s['restarts'] == {'robot_1': 2} and s['rejoin_retries'] == {'robot_1': 1}
-    assert (starts / 'starts_robot_1').read_text() == '3'
-    robot_log = (out / 'logs' / 'robot_1.log').read_text()
-    assert 'has not rejoined the run' in robot_log and 'restarting it again' in robot_log
-    assert robot_log.count('resumed from checkpoint') == 2
+    assert s['status'] == 'completed' and s['iterations_completed'] == iterations
+    assert s['restarts'] == {victim: 2} and s['rejoin_retries'] == {victim: 1}, s
+    assert (starts / f'starts_{victim}').read_text() == '3'
+    child_log = (out / 'logs' / f'{victim}.log').read_text()
+    assert 'has not rejoined the run' in child_log and 'restarting it again' in child_log
+    if victim.startswith('robot_'):
+        assert child_log.count('resumed from checkpoint') == 2
     assert 'has not rejoined the run' in log_text

@@ -135,27 +135,32 @@ def test_dead_nodes_respawn_and_ctrl_c_ends_all_cleanly(processes, tmp_path):
     assert summary['sim_seconds'] >= 30.0 * max(robots.count(r) for r in set(robots)), summary
 
 
-def test_a_respawned_robot_that_stays_deaf_is_respawned_again(processes, tmp_path):
+@pytest.mark.parametrize('victim, match, neighborhood, timeout', [
+    ('robot_1', '__ns:=/robot_1', 'lbest', 4.0),
+    ('relpos_emulator', 'relpos_emulator/relpos_emulator', 'model_b', 8.0)])
+def test_a_respawned_child_that_stays_deaf_is_respawned_again(processes, tmp_path, victim, match,
+                                                             neighborhood, timeout):
     """As scripts/run's rejoin watch (test_faults.py): a respawn made deaf to the simulator on
     purpose is killed after rejoin_timeout, respawned, and the run completes."""
     out, starts = tmp_path / 'launch', tmp_path / 'starts'
     starts.mkdir()
     helper = os.path.join(ROOT, 'tests', 'ros_helpers', 'deaf_restart.py')
-    launched = _launch(processes, out, robots=2, particles=2, iterations=4, eval_seconds=2.0,
-                       skip_final='true', seed=2, rejoin_timeout=4.0,
-                       prefix=f'{sys.executable} {helper} {starts} robot_1 {{name}}')
+    launched = _launch(processes, out, robots=2, particles=2, iterations=6, eval_seconds=2.0,
+                       skip_final='true', seed=2, rejoin_timeout=timeout,
+                       neighborhood=neighborhood,
+                       prefix=f'{sys.executable} {helper} {starts} {victim} {{name}}')
     lines = []
-    assert _wait_for(launched, 'iteration 1/4', lines, 120), ''.join(lines)
-    _kill_child(launched, '__ns:=/robot_1')
+    assert _wait_for(launched, 'iteration 1/6', lines, 120), ''.join(lines)
+    _kill_child(launched, match)
     rest, _ = launched.communicate(timeout=180)
     text = ''.join(lines) + rest
     assert launched.returncode == 0, text
-    assert 'robot_1 has not rejoined the run' in text and 'run completed' in text, text
+    assert f'{victim} has not rejoined the run' in text and 'run completed' in text, text
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['status'] == 'completed' and summary['iterations_completed'] == 4
-    assert summary['restarts'] == {'robot_1': 2}
-    assert summary['rejoin_retries'] == {'robot_1': 1}
-    assert (starts / 'starts_robot_1').read_text() == '3'
+    assert summary['status'] == 'completed' and summary['iterations_completed'] == 6
+    assert summary['restarts'] == {victim: 2}
+    assert summary['rejoin_retries'] == {victim: 1}
+    assert (starts / f'starts_{victim}').read_text() == '3'
 
 
 def test_with_on_child_exit_stop_a_dead_robot_ends_the_run(processes, tmp_path):

@@ -8,9 +8,9 @@ the final selection in OUT/state/results.json); after the last phase the launch 
 Node parameters: the installed config/<node>.yaml of each package first, the launch
 arguments over them. on_child_exit:=restart respawns a node that dies (a robot resumes from its
 checkpoint in OUT/state; a simulator's new clock is the results node's new time base, from
-OUT/state/restarts.json; counted in summary.json "restarts"), and kills a respawned robot or
-simulator that has not rejoined within rejoin_timeout so that it is respawned again (rejoin.py;
-what the results node has heard: OUT/state/heard.json); stop ends the run.
+OUT/state/restarts.json; counted in summary.json "restarts"), and kills a respawned robot,
+simulator or emulator that has not rejoined within rejoin_timeout so that it is respawned again
+(rejoin.py; what the results node has heard: OUT/state/heard.json); stop ends the run.
 Imports launch and launch_ros: only where they are installed (a ROS 2 Jazzy install)."""
 import json
 import os
@@ -204,13 +204,12 @@ class LaunchRun:
         return self._node(spec, respawned=True)
 
     def watch_rejoins(self, context=None):
-        """Every REJOIN_CHECK s: a respawned robot or simulator overdue (rejoin.py) is killed,
-        and so respawned again; past its retries the run stops."""
+        """Every REJOIN_CHECK s: a respawned robot, simulator or emulator overdue (rejoin.py)
+        is killed, and so respawned again; past its retries the run stops."""
         if context is not None and context.is_shutdown:
             return None
         actions = []
-        heard = {int(k): v for k, v in
-                 run_nodes.load_state_file(run_nodes.heard_path(self.out), {}).items()}
+        heard = run_nodes.load_state_file(run_nodes.heard_path(self.out), {})
         now = time.monotonic()
         for name in self.rejoin.overdue(now, heard):
             waited = now - self.rejoin.pending.pop(name)

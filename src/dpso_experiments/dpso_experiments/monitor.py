@@ -5,10 +5,13 @@ evaluation's kind (new, best, select, fixed) is the one its record says.
 It checks everything as strictly as the robots do: the content (dpso_robot.validation), then
 the sender's signature, rate and replay (dpso_robot.signing); rejected messages are counted
 per reason in `rejected` and never recorded. Memory is bounded: at most `max_records` records
-per robot and phase, bests and positions only for iterations 0..iterations of known particles."""
+per robot and phase, bests and positions only for iterations 0..iterations of known particles.
+`heard` says when each child was last heard working, for the rejoin watch (rejoin.py): a robot
+by its status, the emulator (watch_emulator) by a new round count on /diagnostics."""
 import time
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
@@ -17,6 +20,7 @@ from dpso_robot import signing, validation
 from dpso_robot.learner import assign_particles
 
 from . import protocol
+from .rejoin import EMULATOR
 from .sim_time import SimTime
 
 KIND_NAME = {EvaluationRecord.KIND_NEW: 'new', EvaluationRecord.KIND_BEST: 'best',
@@ -25,7 +29,7 @@ KIND_NAME = {EvaluationRecord.KIND_NEW: 'new', EvaluationRecord.KIND_BEST: 'best
 
 class SwarmMonitor(Node):
     def __init__(self, robots, particles, phase='learn', iterations=None, key_dir='',
-                 run_nonce='', max_records=None):
+                 run_nonce='', max_records=None, watch_emulator=False):
         super().__init__('dpso_monitor')
         _, self.verifier = signing.load_team(key_dir, run_nonce)
         self.max_records = max_records    # per robot and phase (None: no limit)
@@ -41,7 +45,8 @@ class SwarmMonitor(Node):
         self.bests = {}                # iteration -> {particle: (performance, count, position)}
         self.positions = {}            # iteration -> {particle: position evaluated as 'new'}
         self.status = {}               # robot -> LearningStatus
-        self.heard = {}                # robot -> wall time (monotonic s) of its latest status
+        self.heard = {}                # child name -> wall time (monotonic s) last heard working
+        self.emulator_rounds = None    # the emulator's round count in its latest diagnostics
         self.callbacks = 0             # messages handled (lets the caller drain its queue)
         self.senders = {}              # robot -> set of robots whose bests it could have heard
         self.sim_time = SimTime()      # sim s each phase covered, over simulator restarts
@@ -51,6 +56,8 @@ class SwarmMonitor(Node):
         for r in range(robots):
             self.create_subscription(LearningStatus, f'/robot_{r}/learning_status',
                                      self.on_status, qos.STATUS_SUB)
+        if watch_emulator:       # whether a restarted emulator rejoined (rejoin.py)
+            self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
             'dpso_monitor', 'monitor', self.rejected, 0, dict(
                 phase=self.phase, evaluations=len(self.evaluations),
@@ -139,7 +146,22 @@ class SwarmMonitor(Node):
         self.verifier.commit(m)
         self._stamp(m.header)
         self.status[m.robot_id] = m
-        self.heard[m.robot_id] = time.monotonic()
+        self.heard[f'robot_{m.robot_id}'] = time.monotonic()
+
+    def on_diagnostics(self, m):
+        """The emulator is heard working when it reports a round count > 0 other than its
+        last one: it hears the true poses (a restarted one counts from 0 again)."""
+        for st in m.status:
+            if st.name != EMULATOR:
+                continue
+            rounds = next((kv.value for kv in st.values if kv.key == 'rounds'), None)
+            try:
+                rounds = int(rounds)
+            except (TypeError, ValueError):
+                continue
+            if rounds > 0 and rounds != self.emulator_rounds:
+                self.heard[EMULATOR] = time.monotonic()
+            self.emulator_rounds = rounds
 
     def done_robots(self):
         return sum(1 for s in self.status.values() if s.phase == LearningStatus.PHASE_DONE)

@@ -65,7 +65,8 @@ class PhaseResults:
                                                  o['iterations'], run_nodes.final_select(o)))
         self.monitor = SwarmMonitor(o['robots'], o['particles'], iterations=o['iterations'],
                                     key_dir=o['key_dir'], run_nonce=o['run_nonce'],
-                                    max_records=2 * per_robot)   # a respawn may redo some
+                                    max_records=2 * per_robot,   # a respawn may redo some
+                                    watch_emulator=run_nodes.watches_emulator(o))
         if phase != 'learn':
             self.monitor.reset(run_nodes.phase_robots(o, phase), phase,
                                max_records=2 * o['final_test_repeats'])

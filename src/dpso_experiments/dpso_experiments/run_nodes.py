@@ -143,6 +143,12 @@ def needs_relpos(o):
     return o['neighborhood'] != 'lbest'
 
 
+def watches_emulator(o):
+    """Whether the monitor listens for a restarted emulator's rounds (rejoin.py)."""
+    return (needs_relpos(o) and o.get('sim', True) and o['on_child_exit'] == 'restart'
+            and o['rejoin_timeout'] > 0)
+
+
 def robot_params(o, out, r, phase, keys, weights=None):
     """dpso_robot's parameters for robot r in `phase` (keys: the key directory; weights: the
     selected controller, for the tests)."""
@@ -205,8 +211,8 @@ def rejoin_retries_path(out):
 
 
 def heard_path(out):
-    """{robot id: wall time (monotonic s) of its latest status}, the results node's, for the
-    launch file's rejoin watch."""
+    """{child name: wall time (monotonic s) it was last heard working} (monitor.heard), the
+    results node's, for the launch file's rejoin watch."""
     return os.path.join(state_dir(out), 'heard.json')
 
 

@@ -61,7 +61,8 @@ SPEC = Spec(
           'counted in summary.json "restarts")', choices=('stop', 'restart')),
     Param('rejoin_timeout', float, 30.0, 'on_child_exit restart: a restarted robot that sends '
           'no learning status within this many wall s (a simulator: no robot does, within '
-          'this and its startup_timeout) has not rejoined the run and is started again, at '
+          'this and its startup_timeout; an emulator: it reports no new round, counted once '
+          'nobody else is owed a rejoin) has not rejoined the run and is started again, at '
           'most 3 times (summary.json "rejoin_retries"); 0 = not watched', 's',
           lo=0.0, hi=3600.0),
     Param('timeout', float, 3600.0, 'the whole run (scripts/run: exit code 4 past it)', 's',

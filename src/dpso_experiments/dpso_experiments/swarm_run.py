@@ -102,8 +102,8 @@ class SwarmRun:
         """Handle children that exit: with --on-child-exit restart every child (robots,
         arena_sim, relpos_emulator) is started again with the same arguments (a robot resumes
         from its checkpoint, the simulator starts again at sim time 0 and the robots take it as
-        a new time base); with stop the run ends (exit code 3). A restarted robot or simulator
-        that has not rejoined within --rejoin-timeout is started again (rejoin.py)."""
+        a new time base); with stop the run ends (exit code 3). A restarted robot, simulator
+        or emulator that has not rejoined within --rejoin-timeout is started again (rejoin.py)."""
         if self.interrupted:
             raise KeyboardInterrupt
         if self.arena_changes and self.monitor.phase == 'learn':
@@ -180,7 +180,8 @@ class SwarmRun:
         per_robot = max(protocol.evaluation_plan(o.robots, o.particles, o.iterations, final))
         self.monitor = SwarmMonitor(o.robots, o.particles, iterations=o.iterations,
                                     key_dir=self.key_dir, run_nonce=self.run_nonce,
-                                    max_records=2 * per_robot)   # a restart may redo some
+                                    max_records=2 * per_robot,   # a restart may redo some
+                                    watch_emulator=run_nodes.watches_emulator(vars(o)))
         if self.arena_plan:     # before the executor takes the node: it serves what it finds
             self.arena_changes = ArenaChangeRequests(self.monitor, vars(o), self.arena_plan,
                                                      self.results.changes)
