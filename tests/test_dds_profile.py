@@ -2,6 +2,7 @@
 (unless the user set a profile of their own), the second with localhost discovery, and Fast DDS
 reads both without complaint (it prints XMLPARSER errors for a profile it cannot read, as the bad
 one here shows)."""
+import re
 import subprocess
 import sys
 
@@ -17,16 +18,78 @@ def participant(env, profile):
     return p.returncode, p.stdout + p.stderr
 
 
-def test_scripts_run_gives_its_profile_unless_one_is_set(monkeypatch):
+def test_scripts_run_gives_its_profile_unless_one_is_set(monkeypatch, tmp_path):
     monkeypatch.delenv(run_nodes.DDS_PROFILES, raising=False)
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
-    local = run.ros_env()[run_nodes.DDS_PROFILES]       # scripts/run's default: LOCALHOST
-    assert local == run_nodes.dds_profiles('LOCALHOST')
-    assert local.endswith('fastdds_localhost.xml')
+    monkeypatch.setenv('ROS_DOMAIN_ID', '7')
+    out = tmp_path / 'out'
+    opts = run.parse_args(['--robots', '10', '--out', str(out)])
+    local = run.ros_env(opts)[run_nodes.DDS_PROFILES]       # scripts/run's default: LOCALHOST
+    assert local == str(out / 'fastdds_localhost.xml')
+    text = open(local).read()
+    # 10 robots and 4 more nodes, 24 spare ids: ids 32 .. 37 named, from 7400 + 250 x 7 + 10 + 64
+    assert re.findall(r'<port>(\d+)</port>', text) == [str(9224 + 2 * k) for k in range(6)]
+    template = open(run_nodes.dds_profiles('LOCALHOST')).read()
+    start, end = text.index('\n          <!-- participant ids'), text.index('</initialPeersList>')
+    assert text[:start] + text[end + len('</initialPeersList>'):] == template
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')    # robots on other hosts
-    assert run.ros_env()[run_nodes.DDS_PROFILES].endswith('/fastdds.xml')
+    assert run.ros_env(opts)[run_nodes.DDS_PROFILES].endswith('/fastdds.xml')
     monkeypatch.setenv(run_nodes.DDS_PROFILES, '/etc/mine.xml')
-    assert run.ros_env()[run_nodes.DDS_PROFILES] == '/etc/mine.xml'
+    assert run.ros_env(opts)[run_nodes.DDS_PROFILES] == '/etc/mine.xml'
+
+
+def test_a_run_of_few_participants_gets_the_profile_as_installed(tmp_path):
+    assert run_nodes.run_dds_profile('LOCALHOST', 3, 8, str(tmp_path)) == \
+        run_nodes.dds_profiles('LOCALHOST')          # 8 + 24 spare: rmw's ids 0 .. 31 do
+    last = run_nodes.run_dds_profile('LOCALHOST', 3, 200, str(tmp_path))
+    ports = [int(p) for p in re.findall(r'<port>(\d+)</port>', open(last).read())]
+    assert ports[-1] == run_nodes.discovery_port(3, 119) < 7400 + 250 * 4    # within domain 3
+    assert len(ports) == 120 - 32
+
+
+FILLER = (
+    'import sys, time, rclpy\n'
+    'ctxs, nodes = [rclpy.Context() for _ in range(32)], []\n'
+    'for i, c in enumerate(ctxs):\n'
+    '    rclpy.init(context=c); nodes.append(rclpy.create_node(f"filler_{i}", context=c))\n'
+    'print("up", flush=True); time.sleep(120)\n')
+PROBE = (
+    'import sys, time, rclpy\n'
+    'rclpy.init(); n = rclpy.create_node(sys.argv[1]); t0 = time.time()\n'
+    'while sys.argv[2] not in n.get_node_names() and time.time() - t0 < 8: time.sleep(0.05)\n'
+    'print(sys.argv[2] in n.get_node_names(), len(n.get_node_names()), flush=True)\n'
+    'time.sleep(1)\n')
+
+
+def _probe_pair(env):
+    """Two participants started after 32 others: whether each discovered the other within 8 s,
+    and how many nodes each saw by then."""
+    a = subprocess.Popen([sys.executable, '-c', PROBE, 'probe_a', 'probe_b'], env=env,
+                         stdout=subprocess.PIPE, text=True)
+    b = subprocess.run([sys.executable, '-c', PROBE, 'probe_b', 'probe_a'], env=env,
+                       capture_output=True, text=True, timeout=60)
+    out_a, _ = a.communicate(timeout=60)
+    return [line.split() for line in (out_a, b.stdout)]
+
+
+def test_participants_past_the_32_of_localhost_discovery_find_each_other(ros_env, tmp_path):
+    """rmw_fastrtps's localhost discovery sends to participant ids 0 .. 31 only: two
+    participants past them see those 32 and never each other (a 30-robot run with its
+    emulator, recorder and a ros2 tool has 35). The run's profile names the ports of the ids
+    past them."""
+    env = dict(ros_env, **{run_nodes.DDS_PROFILES: run_nodes.dds_profiles('LOCALHOST')})
+    filler = subprocess.Popen([sys.executable, '-c', FILLER], env=env, stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert filler.stdout.readline().strip() == 'up'       # ids 0 .. 31 taken
+        assert _probe_pair(env) == [['False', '33']] * 2, 'rmw now tries more than 32 ids?'
+        profile = run_nodes.run_dds_profile('LOCALHOST', ros_env['ROS_DOMAIN_ID'], 10,
+                                            str(tmp_path))
+        pair = _probe_pair(dict(env, **{run_nodes.DDS_PROFILES: profile}))
+        assert [seen for seen, _ in pair] == ['True'] * 2, pair
+    finally:
+        filler.kill()
+        filler.wait()
 
 
 def test_only_the_localhost_profile_announces_more_often():

@@ -273,15 +273,17 @@ class LaunchRun:
 def _begin(context):
     run = LaunchRun(values(context))
     moved = [LogInfo(msg=f'{run.out} held an earlier run: moved to {run.earlier}')]
+    env = os.environ
+    dds = [] if run_nodes.DDS_PROFILES in env else [    # as scripts/run
+        SetEnvironmentVariable(run_nodes.DDS_PROFILES, run_nodes.run_dds_profile(
+            env.get('ROS_AUTOMATIC_DISCOVERY_RANGE'), env.get('ROS_DOMAIN_ID') or 0,
+            run_nodes.run_participants(run.o), run.out))]
     watch = run.watch_rejoins() if run.o['on_child_exit'] == 'restart' else []
-    return (moved if run.earlier else []) + run.phase('learn') + watch
+    return (moved if run.earlier else []) + dds + run.phase('learn') + watch
 
 
 def generate_launch_description():
-    dds = [] if run_nodes.DDS_PROFILES in os.environ else [    # as scripts/run
-        SetEnvironmentVariable(run_nodes.DDS_PROFILES, run_nodes.dds_profiles(
-            os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')))]
-    return LaunchDescription(arguments() + dds + [OpaqueFunction(function=_begin)])
+    return LaunchDescription(arguments() + [OpaqueFunction(function=_begin)])
 
 
 class RunFailed(RuntimeError):

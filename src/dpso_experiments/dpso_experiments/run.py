@@ -16,7 +16,7 @@ import yaml
 
 from dpso_common.config import ConfigError
 
-from .run_nodes import DDS_PROFILES, dds_profiles, set_aside_earlier_run
+from .run_nodes import DDS_PROFILES, run_dds_profile, run_participants, set_aside_earlier_run
 from .spec import SPEC, check
 
 class _Parser(argparse.ArgumentParser):
@@ -79,14 +79,17 @@ def parse_args(argv=None):
         sys.exit(2)
 
 
-def ros_env():
+def ros_env(opts):
     """The children's environment: this one, with a random ROS_DOMAIN_ID, localhost discovery
-    and the Fast DDS profile for its discovery range (run_nodes.dds_profiles), each unless set
-    already."""
+    and the Fast DDS profile for its discovery range (run_nodes.run_dds_profile, written to
+    OUT with localhost discovery), each unless set already."""
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 100)))
-    env.setdefault(DDS_PROFILES, dds_profiles(env['ROS_AUTOMATIC_DISCOVERY_RANGE']))
+    if DDS_PROFILES not in env:
+        env[DDS_PROFILES] = run_dds_profile(env['ROS_AUTOMATIC_DISCOVERY_RANGE'],
+                                            env['ROS_DOMAIN_ID'],
+                                            run_participants(vars(opts)), opts.out)
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
@@ -134,9 +137,6 @@ def start_fork_server(opts, env):
 def main(argv=None):
     wall0 = invoked_at()
     opts = parse_args(argv)
-    env = ros_env()
-    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID',
-                                           DDS_PROFILES)})
     from .shm import clean_stale_fastdds_shm
     clean_stale_fastdds_shm()         # left by processes killed in earlier runs
     try:
@@ -145,6 +145,9 @@ def main(argv=None):
         print(f'scripts/run: error: {opts.out} holds an earlier run that cannot be moved aside '
               f'({e}): choose another --out', file=sys.stderr)
         sys.exit(2)
+    env = ros_env(opts)               # its Fast DDS profile goes to OUT, once it is free
+    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID',
+                                           DDS_PROFILES)})
     if moved:
         print(f'{opts.out} held an earlier run: moved to {moved}', flush=True)
     forks = start_fork_server(opts, env)      # it imports while this process does

@@ -5,7 +5,8 @@ same nodes with the same parameters. Pure Python: no ROS, no launch.
 
 OUT's layout: state/ (checkpoints, evaluation logs, rejection counts), state/taps/ (the
 simulator's record of its streams, --record), poses/<phase>.f64 (ground truth), keys/ (the
-run's signing keys), logs/ (scripts/run: one log per process), bag/ (--record)."""
+run's signing keys), logs/ (scripts/run: one log per process), bag/ (--record),
+fastdds_localhost.xml (the processes' Fast DDS profile with localhost discovery)."""
 import json
 import os
 
@@ -24,6 +25,50 @@ def dds_profiles(discovery_range=None):
     from ament_index_python.packages import get_package_share_directory
     name = 'fastdds_localhost.xml' if discovery_range == 'LOCALHOST' else 'fastdds.xml'
     return os.path.join(get_package_share_directory('dpso_experiments'), 'config', name)
+
+
+RMW_PEER_IDS = 32       # participant ids rmw_fastrtps's localhost discovery tries (0 .. 31)
+DOMAIN_PEER_IDS = 120   # participant ids a domain has ports for (2 each from offset 10, of 250)
+SPARE_PEER_IDS = 24     # beyond a run's own: restarted nodes (shm.py holds a killed one's
+                        # ports, so they take new ids), a ros2 daemon, ros2 tools
+
+
+def run_participants(o):
+    """DDS participants a run's own processes have at once, at most: the robots, the
+    simulator, the emulator, the monitor and the recorder."""
+    return o['robots'] + 4
+
+
+def discovery_port(domain_id, participant_id):
+    """A participant's discovery (metatraffic unicast) port: RTPS 9.6.1.1's
+    7400 + 250 domain + 10 + 2 participant."""
+    return 7400 + 250 * int(domain_id) + 10 + 2 * int(participant_id)
+
+
+def run_dds_profile(discovery_range, domain_id, participants, out):
+    """The Fast DDS profile of a run's processes: dds_profiles(discovery_range); with
+    LOCALHOST, a copy of it written to OUT that also names the discovery ports of participant
+    ids 32 .. participants + SPARE_PEER_IDS - 1 (at most 119). rmw_fastrtps's localhost
+    discovery sends only to ids 0 .. 31, so two participants past them never discover each
+    other (40 processes: each of the 8 past id 31 saw the first 32 and none of the other 7)."""
+    template = dds_profiles(discovery_range)
+    last = min(DOMAIN_PEER_IDS, participants + SPARE_PEER_IDS)
+    if discovery_range != 'LOCALHOST' or last <= RMW_PEER_IDS:
+        return template
+    with open(template) as f:
+        text = f.read()
+    peers = ''.join(f'\n            <locator><udpv4><address>127.0.0.1</address>'
+                    f'<port>{discovery_port(domain_id, i)}</port></udpv4></locator>'
+                    for i in range(RMW_PEER_IDS, last))
+    text = text.replace('<builtin>', f'<builtin>\n          <!-- participant ids '
+                        f'{RMW_PEER_IDS} .. {last - 1} of domain {int(domain_id)} (run_nodes.py) -->'
+                        f'\n          <initialPeersList>{peers}\n          </initialPeersList>', 1)
+    os.makedirs(out, exist_ok=True)
+    path = os.path.join(out, 'fastdds_localhost.xml')
+    with open(path + '.tmp', 'w') as f:
+        f.write(text)
+    os.replace(path + '.tmp', path)
+    return path
 
 
 PHASES = ('learn', 'alone', 'team')     # learning, then the end protocol's two tests
