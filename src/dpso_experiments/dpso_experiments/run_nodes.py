@@ -42,7 +42,8 @@ def run_participants(o):
 def discovery_port(domain_id, participant_id):
     """A participant's discovery (metatraffic unicast) port: RTPS 9.6.1.1's
     7400 + 250 domain + 10 + 2 participant."""
-    return 7400 + 250 * int(domain_id) + 10 + 2 * int(participant_id)
+    from .shm import domain_ports
+    return domain_ports(domain_id).start + 10 + 2 * int(participant_id)
 
 
 def run_dds_profile(discovery_range, domain_id, participants, out):
@@ -60,9 +61,9 @@ def run_dds_profile(discovery_range, domain_id, participants, out):
     peers = ''.join(f'\n            <locator><udpv4><address>127.0.0.1</address>'
                     f'<port>{discovery_port(domain_id, i)}</port></udpv4></locator>'
                     for i in range(RMW_PEER_IDS, last))
-    text = text.replace('<builtin>', f'<builtin>\n          <!-- participant ids '
-                        f'{RMW_PEER_IDS} .. {last - 1} of domain {int(domain_id)} (run_nodes.py) -->'
-                        f'\n          <initialPeersList>{peers}\n          </initialPeersList>', 1)
+    note = f'participant ids {RMW_PEER_IDS} .. {last - 1} of domain {int(domain_id)}: run_nodes.py'
+    text = text.replace('<builtin>', f'<builtin>\n          <!-- {note} -->\n          '
+                        f'<initialPeersList>{peers}\n          </initialPeersList>', 1)
     os.makedirs(out, exist_ok=True)
     path = os.path.join(out, 'fastdds_localhost.xml')
     with open(path + '.tmp', 'w') as f:
