@@ -194,6 +194,17 @@ def test_each_mode_has_its_own_timeout():
     assert ADAPTER['cmd_timeout'].unit == SIM['cmd_timeout'].unit == 's'
 
 
+def test_robots_are_spread_over_the_cpus_the_run_may_use():
+    """pin_robots (default on): robot r on CPU r mod N of the N the run may use, every CPU
+    taking its share; --no-pin-robots leaves them to the OS."""
+    from dpso_experiments import run_nodes
+    on, off = run.options([]), run.options(['--no-pin-robots'])
+    assert [run_nodes.robot_cpus(on, r, {0, 1}) for r in range(5)] == [[0], [1], [0], [1], [0]]
+    assert [run_nodes.robot_cpus(on, r, {7, 3, 5}) for r in range(4)] == [[3], [5], [7], [3]]
+    assert run_nodes.robot_cpus(on, 9)[0] in os.sched_getaffinity(0)
+    assert run_nodes.robot_cpus(off, 0, {0, 1}) is None
+
+
 def test_lockstep_robots_wait_and_report_as_a_fast_run_needs():
     """In lockstep a robot holds a segment end for what it needs (lockstep_wait) and sends
     its periodic status every 64 readings (the monitor verifies each one); in real time it

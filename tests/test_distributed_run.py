@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from run_files import wait_for
+from dpso_experiments import run_nodes
 
 ROBOTS = 4
 
@@ -58,7 +59,8 @@ def test_run_completes_every_iteration_and_writes_its_files(lbest_run):
 def test_a_robot_paused_past_step_timeout_breaks_the_lockstep_and_the_run_says_so(
         ros_env, tmp_path, processes):
     """The simulator stops waiting for a robot that has not answered for step_timeout (wall
-    s): the run goes on and completes, no longer its seed's run, and says so."""
+    s): the run goes on and completes, no longer its seed's run, and says so. (While it runs:
+    its robots are on the CPUs run_nodes.robot_cpus gives them.)"""
     out = tmp_path / 'paused'
     cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', '2', '--particles', '2',
            '--iterations', '3', '--eval-seconds', '10', '--skip-final', '--seed', '5',
@@ -66,7 +68,12 @@ def test_a_robot_paused_past_step_timeout_breaks_the_lockstep_and_the_run_says_s
     p = processes.start(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     log = out / 'logs' / 'arena_sim.log'
     wait_for(lambda: log.exists() and 'starting lockstep' in log.read_text(), 60, 'the start', p)
-    pid = json.loads((out / 'pids.json').read_text())['robot_1']
+    pids = json.loads((out / 'pids.json').read_text())
+    for r in range(2):      # pin_robots: robot r on CPU r mod N, each of its threads
+        want = set(run_nodes.robot_cpus({'pin_robots': True}, r))
+        got = [os.sched_getaffinity(int(t)) for t in os.listdir(f"/proc/{pids[f'robot_{r}']}/task")]
+        assert len(got) > 1 and all(g == want for g in got), (r, want, got)
+    pid = pids['robot_1']
     os.killpg(pid, signal.SIGSTOP)
     time.sleep(1.0)
     os.killpg(pid, signal.SIGCONT)

@@ -1,7 +1,7 @@
 """The fork server (dpso_experiments.forkserver): a forked child is a process of its own, as a
 fresh interpreter would be (its argv, exit code, log, session and process group from the moment
-the run learns its pid, environment), the run reaps it, and what cannot be forked starts as
-before. The run's side runs in a subprocess: it makes that process a child subreaper, which the
+the run learns its pid, environment, the CPUs it was given, for every thread it starts), the run
+reaps it, and what cannot be forked starts as before. The run's side runs in a subprocess: it makes that process a child subreaper, which the
 test process must not become."""
 import json
 import os
@@ -15,6 +15,10 @@ def main():
     print('argv', sys.argv[1:], flush=True)
     print('to stderr', file=sys.stderr, flush=True)
     if sys.argv[1] == 'sleep':
+        time.sleep(60)
+    if sys.argv[1] == 'thread':                # a thread started once the node runs
+        import threading
+        threading.Thread(target=time.sleep, args=(60,), daemon=True).start()
         time.sleep(60)
     return int(sys.argv[1])
 '''
@@ -40,10 +44,21 @@ s = group.start('sleeper', [exe, 'sleep'])
 time.sleep(0.5)
 out['environ'] = open(f'/proc/{s.proc.pid}/environ').read().split('\\0').count('KID_MARK=forked')
 out['parent_is_run'] = int(open(f'/proc/{s.proc.pid}/stat').read().rsplit(')', 1)[1].split()[1]) == os.getpid()
+cpu = sorted(os.sched_getaffinity(0))[-1]
+def affinities(pid):                       # of each of its threads
+    return sorted({tuple(sorted(os.sched_getaffinity(int(t)))) for t in os.listdir(f'/proc/{pid}/task')})
+t = group.start('pinned', [exe, 'thread'], cpus=[cpu])
+out['pinned_forked'] = isinstance(t.proc, Forked)
+time.sleep(1.0)
+out['pinned'] = affinities(t.proc.pid) == [(cpu,)] and len(os.listdir(f'/proc/{t.proc.pid}/task')) == 2
+group.kill('pinned')
 forks.close()                              # the server goes; its child stays the run's
 out['alive_after_server'] = s.proc.poll() is None
 group.kill('sleeper')
 out['killed'] = s.proc.wait(timeout=10)
+q = group.start('plain_pinned', ['/bin/sh', '-c', 'sleep 60'], cpus=[cpu])
+out['plain_pinned'] = affinities(q.proc.pid) == [(cpu,)]
+group.kill('plain_pinned')
 p = group.start('plain', ['/bin/sh', '-c', 'exit 3'])   # no console script: Popen
 out['plain_forked'] = isinstance(p.proc, Forked)
 out['plain'] = p.proc.wait(timeout=10)
@@ -65,7 +80,7 @@ def test_a_forked_child_is_a_process_of_its_own(tmp_path, ros_env):
     out = json.loads(p.stdout.splitlines()[-1])
     assert out == dict(forked=True, own_group=True, seven=7, environ=1, parent_is_run=True,
                        alive_after_server=True, killed=-9, killed_at_once=-9,
-                       plain_forked=False, plain=3), out
+                       pinned=True, pinned_forked=True, plain_pinned=True, plain_forked=False, plain=3), out
     log = (logs / 'seven.log').read_text()
     assert "argv ['7']" in log and 'to stderr' in log       # its own stdout and stderr
     assert 'forkserver' not in log

@@ -2,7 +2,8 @@
 launch_ros are installed (a ROS 2 Jazzy install; they have no wheels on PyPI): every argument
 described from the spec; a run gives scripts/run's results and ends by itself; a robot that
 dies is respawned and resumes from its checkpoint, a simulator that dies starts a new clock
-that the results count (on_child_exit:=stop: the run ends); Ctrl-C ends everything cleanly."""
+that the results count (on_child_exit:=stop: the run ends); robots run on the CPUs scripts/run
+gives them; Ctrl-C ends everything cleanly."""
 import csv
 import json
 import os
@@ -94,11 +95,25 @@ def _wait_for(p, marker, lines, timeout):
     return False
 
 
-def _kill_child(launched, pattern):
+def _child_pid(launched, pattern):
     pids = subprocess.run(['pgrep', '-P', str(launched.pid), '-f', pattern],
                           capture_output=True, text=True).stdout.split()
     assert len(pids) == 1, (pattern, pids)
-    os.kill(int(pids[0]), signal.SIGKILL)
+    return int(pids[0])
+
+
+def _kill_child(launched, pattern):
+    os.kill(_child_pid(launched, pattern), signal.SIGKILL)
+
+
+def _pinned_as_scripts_run_pins(launched, robots):
+    """pin_robots: robot r on CPU r mod N of the CPUs the launch may use, every thread."""
+    from dpso_experiments import run_nodes
+    for r in range(robots):
+        pid = _child_pid(launched, f'__ns:=/robot_{r}')
+        want = set(run_nodes.robot_cpus({'pin_robots': True}, r))
+        got = [os.sched_getaffinity(int(t)) for t in os.listdir(f'/proc/{pid}/task')]
+        assert len(got) > 1 and all(g == want for g in got), (r, want, got)
 
 
 def test_dead_nodes_respawn_and_ctrl_c_ends_all_cleanly(processes, tmp_path):
@@ -109,8 +124,10 @@ def test_dead_nodes_respawn_and_ctrl_c_ends_all_cleanly(processes, tmp_path):
                        eval_seconds=30.0, seed=1)
     lines = []
     assert _wait_for(launched, 'iteration 2/50', lines, 120), ''.join(lines)
+    _pinned_as_scripts_run_pins(launched, 2)
     _kill_child(launched, '__ns:=/robot_1')
     assert _wait_for(launched, 'resumed from checkpoint', lines, 60), ''.join(lines)
+    _pinned_as_scripts_run_pins(launched, 2)       # the respawned one too
     assert _wait_for(launched, 'iteration', lines, 60), ''.join(lines)   # learning goes on
     _kill_child(launched, 'arena_sim --ros-args')
     assert _wait_for(launched, 'a new time base', lines, 60), ''.join(lines)

@@ -1,8 +1,9 @@
 """ROS 2 lockstep throughput benchmark: arena_sim with 10 robots, each answered by its own
 echo-robot OS process (arena_sim.echo_robot), all on a private ROS_DOMAIN_ID with
-ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.  Subscribes /clock for ``--seconds`` wall seconds after
-the lockstep has started, kills every process it started (process groups) and prints as its LAST
-line exactly ``ros_realtime_factor: <value> x`` (sim seconds per wall second).
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, echo robot r on CPU r mod N as scripts/run places its
+robots (--no-pin-robots: where the OS puts them).  Subscribes /clock for ``--seconds`` wall
+seconds after the lockstep has started, kills every process it started (process groups) and
+prints as its LAST line exactly ``ros_realtime_factor: <value> x`` (sim seconds per wall second).
 
     python -m arena_sim.bench_ros [--seconds 20] [--robots 10]
 """
@@ -15,6 +16,7 @@ import subprocess
 import sys
 import time
 
+from dpso_common import cpus
 from dpso_common.config import ROBOTS
 
 
@@ -50,7 +52,8 @@ def _stop(procs, grace=3.0):
             pass
 
 
-def run(seconds=20.0, robots=ROBOTS.default, seed=0, startup_wait=60.0, domain=None, log_dir=None):
+def run(seconds=20.0, robots=ROBOTS.default, seed=0, startup_wait=60.0, domain=None, log_dir=None,
+        pin_robots=True):
     if domain is None:
         domain = int(os.environ.get('DPSO_BENCH_DOMAIN_ID', 1 + (os.getpid() * 13 + 57) % 100))
     env = _child_env(domain)
@@ -64,10 +67,12 @@ def run(seconds=20.0, robots=ROBOTS.default, seed=0, startup_wait=60.0, domain=N
 
     procs = []
 
-    def start(args, name):
+    def start(args, name, cpu=None):
         out = open(os.path.join(log_dir, name + '.log'), 'w') if log_dir else subprocess.DEVNULL
         procs.append(subprocess.Popen(args, env=env, stdout=out, stderr=subprocess.STDOUT,
                                       start_new_session=True))
+        if cpu is not None:         # as scripts/run places its robots (dpso_common.cpus)
+            cpus.pin(procs[-1].pid, [cpu])
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -85,7 +90,8 @@ def run(seconds=20.0, robots=ROBOTS.default, seed=0, startup_wait=60.0, domain=N
                '-p', f'startup_timeout:={startup_wait}'], 'arena_sim')
         for i in range(robots):
             start([sys.executable, '-m', 'arena_sim.echo_robot', '--ros-args',
-                   '-p', f'robot_id:={i}'], f'echo_robot_{i}')
+                   '-p', f'robot_id:={i}'], f'echo_robot_{i}',
+                  cpus.robot_cpu(i) if pin_robots else None)
 
         def spin_for(dt, until=None):
             end = time.monotonic() + dt
@@ -138,8 +144,10 @@ def main(argv=None):
     ap.add_argument('--robots', type=int, default=ROBOTS.default)
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--log-dir', default=None, help='write each child process log here')
+    ap.add_argument('--pin-robots', action=argparse.BooleanOptionalAction, default=True,
+                    help='echo robot r on CPU r mod N, as scripts/run places its robots')
     a = ap.parse_args(argv)
-    r = run(a.seconds, a.robots, a.seed, log_dir=a.log_dir)
+    r = run(a.seconds, a.robots, a.seed, log_dir=a.log_dir, pin_robots=a.pin_robots)
     print(f"robots: {r['robots']} (+{r['robots']} echo-robot processes), domain {r['domain']}")
     print(f"steps: {r['steps']}  sim_s: {r['sim_s']:.3f}  wall_s: {r['wall_s']:.3f}")
     print(f"steps_per_second: {r['steps'] / max(r['wall_s'], 1e-9):.1f}")

@@ -6,7 +6,7 @@ control step in the learning phase (where the time goes), the start-up time, and
 `run_realtime_factor: X x` (summary.json's learning_realtime_factor).
 
     python -m dpso_experiments.bench_run [--robots 10] [--iterations 3] [--eval-seconds 10]
-                                         [--profile DIR]
+                                         [--profile DIR] [--no-pin-robots]
 
 --profile DIR runs every node under cProfile (DPSO_PROFILE, dpso_common.spin), prints the top
 of the simulator's and robot_0's profiles and leaves all of them in DIR; profiling slows the
@@ -44,6 +44,8 @@ def learning_run(args, out):
            '--particles', str(args.robots), '--iterations', str(args.iterations),
            '--eval-seconds', str(args.eval_seconds), '--neighborhood', args.neighborhood,
            '--skip-final', '--seed', str(args.seed), '--out', out]
+    if not args.pin_robots:
+        cmd.append('--no-pin-robots')
     t0 = time.monotonic()
     samples = []                                # (monotonic s, _sample())
     env = dict(os.environ)
@@ -104,8 +106,10 @@ def main(argv=None):
                     help='wall s of the echo bench run first')
     ap.add_argument('--profile', metavar='DIR',
                     help='profile every node (cProfile) into DIR and print the top of two')
+    ap.add_argument('--pin-robots', action=argparse.BooleanOptionalAction, default=True,
+                    help="robot r on CPU r mod N, in both runs (scripts/run's pin_robots)")
     a = ap.parse_args(argv)
-    echo = bench_ros.run(a.echo_seconds, a.robots)
+    echo = bench_ros.run(a.echo_seconds, a.robots, pin_robots=a.pin_robots)
     tmp = tempfile.mkdtemp(prefix='bench_run_')
     try:
         s, cpu = learning_run(a, os.path.join(tmp, 'run'))

@@ -33,6 +33,8 @@ import subprocess
 import sys
 import time
 
+from dpso_common.cpus import pin
+
 PR_SET_NAME, PR_SET_CHILD_SUBREAPER = 15, 36
 _EASY = re.compile(r"EASY-INSTALL-ENTRY-SCRIPT: '([^'=]+)==[^']*','([^']+)','([^']+)'")
 _FROM = re.compile(r'^from ([\w.]+) import (\w+)$', re.M)
@@ -108,6 +110,8 @@ def _become(req):
         _libc().prctl(PR_SET_NAME, req.get('name', 'node')[:15].encode(), 0, 0, 0)
     except (OSError, AttributeError):
         pass
+    if req.get('cpus'):                 # before the node starts a thread: they all inherit it
+        pin(0, req['cpus'])
 
 
 def _answer(obj):
@@ -208,12 +212,14 @@ class ForkServer:
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True,
                 start_new_session=True)
 
-    def spawn(self, argv, log_path, name):
+    def spawn(self, argv, log_path, name, cpus=None):
+        """A forked child running argv (its log: log_path); cpus: the CPU ids it and its
+        threads run on (None: any)."""
         if self.proc.poll() is not None:
             return None
         try:
-            self.proc.stdin.write(json.dumps({'argv': argv, 'log': log_path,
-                                              'name': name}) + '\n')
+            self.proc.stdin.write(json.dumps({'argv': argv, 'log': log_path, 'name': name,
+                                              'cpus': cpus}) + '\n')
             self.proc.stdin.flush()
             got = json.loads(self.proc.stdout.readline() or '{}')
         except (OSError, ValueError):

@@ -106,9 +106,12 @@ class LaunchRun:
         """A node action from (child name, package, executable, parameters, extra), with the
         handlers that follow its process (a respawned one owes a rejoin once it runs)."""
         name, package, executable, params, kw = spec
-        if self.o.get('prefix'):      # launch_ros runs it as shell words before the command
-            kw = dict(kw, prefix=' '.join(shlex.quote(w) for w in
-                                          prefix_argv(self.o['prefix'], name)))
+        words = prefix_argv(self.o['prefix'], name) if self.o.get('prefix') else []
+        cpus = run_nodes.robot_cpus(self.o, int(name[6:])) if name.startswith('robot_') else None
+        if cpus and shutil.which('taskset'):      # pin_robots: as scripts/run places them
+            words = ['taskset', '-c', ','.join(map(str, cpus))] + words
+        if words:                     # launch_ros runs it as shell words before the command
+            kw = dict(kw, prefix=' '.join(shlex.quote(w) for w in words))
         node = Node(package=package, executable=executable, output='screen',
                     parameters=params_file(package) + [params], **kw)
         self.spec_of[node] = spec

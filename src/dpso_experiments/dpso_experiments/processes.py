@@ -10,6 +10,8 @@ import subprocess
 import time
 from dataclasses import dataclass
 
+from dpso_common.cpus import pin
+
 
 NODES = (('arena_sim', 'arena_sim'), ('relpos_emulator', 'relpos_emulator'),
          ('dpso_robot', 'robot'))       # (package, executable) of a run's nodes
@@ -28,6 +30,7 @@ class Child:
     log_path: str
     proc: subprocess.Popen = None    # or forkserver.Forked
     restarts: int = 0
+    cpus: list = None                # the CPUs it runs on (run_nodes.robot_cpus), None: any
 
 
 def prefix_argv(prefix, name):
@@ -53,16 +56,21 @@ class ProcessGroup:
         #                           just sent reaches every reader (e.g. a bag recorder)
         os.makedirs(log_dir, exist_ok=True)
 
-    def start(self, name, argv):
+    def start(self, name, argv, cpus=None):
+        """Start child `name` (again: with its first argv and CPUs). cpus: the CPU ids it
+        may run on (its threads inherit them), None: any."""
         child = self.children.get(name) or Child(
             name, prefix_argv(self.prefix, name) + list(argv),
-            os.path.join(self.log_dir, name + '.log'))
-        child.proc = self.forks and self.forks.spawn(child.argv, child.log_path, name)
+            os.path.join(self.log_dir, name + '.log'), cpus=cpus)
+        child.proc = self.forks and self.forks.spawn(child.argv, child.log_path, name,
+                                                     child.cpus)
         if child.proc is None:
             with open(child.log_path, 'a') as log:
                 child.proc = subprocess.Popen(child.argv, env=self.env, stdout=log,
                                               stderr=subprocess.STDOUT,
                                               stdin=subprocess.DEVNULL, start_new_session=True)
+            if child.cpus:          # before the interpreter is up: no thread of its own yet
+                pin(child.proc.pid, child.cpus)
         self.children[name] = child
         if self.on_start is not None:
             self.on_start()

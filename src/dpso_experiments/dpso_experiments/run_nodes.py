@@ -10,7 +10,7 @@ fastdds_localhost.xml (the processes' Fast DDS profile with localhost discovery)
 import json
 import os
 
-from dpso_common import seeds
+from dpso_common import cpus, seeds
 from dpso_common.khepera import CONTROL_DT
 from dpso_robot import spec as robot_spec
 
@@ -31,6 +31,12 @@ RMW_PEER_IDS = 32       # participant ids rmw_fastrtps's localhost discovery tri
 DOMAIN_PEER_IDS = 120   # participant ids a domain has ports for (2 each from offset 10, of 250)
 SPARE_PEER_IDS = 24     # beyond a run's own: restarted nodes (shm.py holds a killed one's
                         # ports, so they take new ids), a ros2 daemon, ros2 tools
+
+
+def robot_cpus(o, r, allowed=None):
+    """The CPUs robot r runs on ([one id], dpso_common.cpus.robot_cpu: r mod N of `allowed`,
+    default this process's affinity), or None where pin_robots is off."""
+    return [cpus.robot_cpu(r, allowed)] if o.get('pin_robots') else None
 
 
 def run_participants(o):

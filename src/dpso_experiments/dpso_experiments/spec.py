@@ -76,6 +76,9 @@ SPEC = Spec(
     Param('prefix', str, '', "command put before every child's (shell words; {name} = the "
           "child's name: arena_sim, relpos_emulator, robot_<i>, recorder), e.g. 'ip netns "
           "exec host_{name}'; it must exec the command"),
+    Param('pin_robots', bool, True, 'robot r runs on CPU r mod N of the N CPUs the run may '
+          'use: its threads (the middleware\'s and the executor\'s) share one core, so a '
+          'lockstep step\'s wake-ups stay on it; false: the OS places them'),
     Param('fork_server', bool, True, 'fork the nodes from one process that imported their code '
           'once (each still a process of its own; start-up about 2 s shorter); off, or with a '
           'prefix: each node a fresh interpreter'),

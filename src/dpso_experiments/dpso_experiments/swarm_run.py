@@ -96,7 +96,8 @@ class SwarmRun:
         for r in range(run_nodes.phase_robots(o, phase)):
             params = run_nodes.robot_params(o, out, r, phase, self.key_dir, weights)
             self.procs.start(f'robot_{r}', [executable('dpso_robot', 'robot')]
-                             + ros_args(params) + ['-r', f'__ns:=/robot_{r}'])
+                             + ros_args(params) + ['-r', f'__ns:=/robot_{r}'],
+                             cpus=run_nodes.robot_cpus(o, r))
 
     def _check(self):
         """Handle children that exit: with --on-child-exit restart every child (robots,
