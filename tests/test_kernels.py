@@ -107,3 +107,30 @@ def test_engine_runs_compiled_or_not_give_the_same_results(monkeypatch, extra):
         out[flag] = _numbers(run_batch(cfgs))
     assert kernels._loaded                   # the second pass did run compiled
     assert out['0'] == out['1']
+
+
+def test_a_world_that_switches_to_the_kernels_mid_run_keeps_the_numpy_numbers(monkeypatch):
+    """The simulator node's way (compiled:=true): the kernels load on a thread while the world
+    steps with numpy, and it switches to them between two steps; readings and poses stay those
+    of a world that never switches, bit for bit, before and after."""
+    from arena_sim.world import World
+    monkeypatch.setattr(kernels, '_loaded', None)       # loaded afresh, as in a new node
+    monkeypatch.delenv('DPSO_NUMBA', raising=False)
+    cfg = WorldConfig(n_robots=10, arena_size=1.5)
+    plain, fast = World(cfg, np.random.default_rng(4)), World(cfg, np.random.default_rng(4))
+    crng = np.random.default_rng(5)
+    load = kernels.BackgroundLoad(fast)
+    switched, k = None, 0
+    while switched is None or k < switched + 300:
+        assert k < 100000, 'the kernels never loaded'
+        assert np.array_equal(bits(plain.ir_readings()), bits(fast.ir_readings())), f'step {k}'
+        cmd = crng.uniform(-0.3, 0.3, (10, 2)) + 0.1
+        plain.step(cmd)
+        fast.step(cmd)
+        assert np.array_equal(bits(plain.raw_poses()), bits(fast.raw_poses())), f'step {k}'
+        if switched is None and load.poll() is not None:
+            assert load.ok is True and fast.ir.kernels is not None
+            switched = k
+        k += 1
+    assert switched > 10, switched          # numpy steps went on while they loaded
+    assert plain.ir.kernels is None and fast._kernels is not None

@@ -1,5 +1,6 @@
 """Same weights, seed and start poses: the ROS path (arena_sim + a robot process, lockstep)
 and the headless engine give the same performance numbers (same code, same numbers)."""
+import importlib.util
 import json
 import subprocess
 import sys
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from dpso_experiments.engine import RunConfig, evaluate_fixed, run_learning
+from run_files import wait_for
 
 SEED = 11
 REPEATS = 3
@@ -64,11 +66,12 @@ def _csv_scores(path):
             for r in rows]
 
 
-@pytest.mark.parametrize('neighborhood', ['model_b', 'lbest'])
-def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood):
+@pytest.mark.parametrize('neighborhood, compiled', [('model_b', True), ('lbest', False)])
+def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood, compiled):
     """A whole lockstep learning run (arena_sim, relpos_emulator, one process per robot) gives
     every robot the engine's evaluations, score for score: the same moves, so the same
-    neighbourhoods (Model B: the ranges of the same 15 Hz round) and the same bests."""
+    neighbourhoods (Model B: the ranges of the same 15 Hz round) and the same bests; also with
+    the simulator switching to the compiled kernels once they have loaded (compiled:=true)."""
     robots, iters = 4, 2
     cfg = RunConfig(robots=robots, particles=robots, neighborhood=neighborhood, radius=1.2,
                     iterations=iters, eval_seconds=2.0, shuffle_seconds=1.0, final=False,
@@ -80,7 +83,8 @@ def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood):
     provision_run(str(keys), robots)           # the robots sign and verify their bests
     sim = [sys.executable, '-m', 'arena_sim.sim_node', '--ros-args', '-p', f'robots:={robots}',
            '-p', f'seed:={SEED}', '-p', 'step_timeout:=10.0',   # a loaded machine: no give-up
-           '-p', f'wait_for_relpos:={str(neighborhood != "lbest").lower()}']   # as scripts/run
+           '-p', f'wait_for_relpos:={str(neighborhood != "lbest").lower()}',   # as scripts/run
+           '-p', f'compiled:={str(compiled).lower()}']
     processes.start(sim, log_path=str(tmp_path / 'sim.log'))
     relpos = [sys.executable, '-m', 'relpos_emulator.relpos_node', '--ros-args',
               '-p', f'robots:={robots}', '-p', f'seed:={SEED}', '-p', 'relpos_range_noise:=0.0',
@@ -109,6 +113,10 @@ def test_learning_run_is_the_engines_run(processes, tmp_path, neighborhood):
         time.sleep(0.3)
     for r in range(robots):
         assert got[r][:len(want[r])] == want[r], (tmp_path / f'robot_{r}.log').read_text()[-1500:]
+    if compiled and importlib.util.find_spec('numba'):
+        log = tmp_path / 'sim.log'
+        wait_for(lambda: 'stepping with the compiled kernels' in log.read_text(), 60,
+                 'the switch to the kernels')
 
 
 def test_thirty_robot_processes_learn_the_engines_run(ros_env, tmp_path):

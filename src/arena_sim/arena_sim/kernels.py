@@ -37,6 +37,38 @@ def load():
     return _loaded or None
 
 
+class BackgroundLoad:
+    """The kernels loaded off the caller's thread for `world` (world.Arenas): a daemon thread
+    imports numba and loads every kernel's machine code by stepping a private twin of the world
+    (the same call signatures), while the caller goes on with the numpy code; poll() switches
+    the world to the kernels once they are ready (same numbers: the switch changes none) and
+    returns whether it did. The thread holds the GIL for part of its 0.5 to 0.75 s of CPU."""
+
+    def __init__(self, world):
+        import threading
+        self.world, self.ok = world, None
+        self.thread = threading.Thread(target=self._load, name='kernels', daemon=True)
+        self.thread.start()
+
+    def _load(self):
+        import numpy as np
+        from .world import Arenas
+        try:
+            if load() is not None:
+                twin = Arenas(self.world.cfg, [np.random.default_rng(0)], compiled=True)
+                for _ in range(2):
+                    twin.step(np.zeros((1, twin.n, 2)))
+                    twin.ir_readings()
+        except Exception:  # noqa: BLE001 - the numpy code goes on
+            self.ok = False
+
+    def poll(self):
+        """None while loading; then True (the world steps with them) or False (it does not)."""
+        if self.ok is None and not self.thread.is_alive():
+            self.ok = self.ok is not False and self.world.use_kernels()
+        return self.ok
+
+
 def _compile():
     try:
         import numba

@@ -80,6 +80,7 @@ from std_msgs.msg import String
 from dpso_interfaces.msg import IrProximity, Obstacles, TruePoses
 from dpso_interfaces.srv import RandomizePose, SetActive, SetObstacles
 
+from . import kernels
 from .lockstep import ACCEPTED, FUTURE, Lockstep
 from .obstacles import ObstacleError, check as check_obstacles
 from .pose_file import PoseFileWriter
@@ -135,6 +136,7 @@ class ArenaSim(Node):
                                ir_noise=ir_noise, control_dt=dt, substeps=substeps,
                                ir_model=ir_model, bumper_radius=bumper)
         self.world = World(self.cfg, seeds.world_rng(seed))
+        self.compiled = p['compiled']     # True: load the kernels once stepping has begun
         self.teleport_rngs = [seeds.teleport_rng(seed, i) for i in range(self.n)]
         self.displace_rng = seeds.displace_rng(seed)
         self.dt_ns = int(round(dt * 1e9))
@@ -325,6 +327,16 @@ class ArenaSim(Node):
         if tap is not None:
             tap.write(self.tap_clock, time.time_ns(), serialize_message(c))
 
+    def poll_kernels(self):
+        """compiled: the kernels load in the background from the first step on (not before:
+        the robots' start-up needs the CPU); the world switches to them when they are ready."""
+        if self.compiled is True:
+            self.compiled = kernels.BackgroundLoad(self.world)
+        elif self.compiled.poll() is not None:
+            self.get_logger().info('stepping with the compiled kernels' if self.compiled.ok else
+                                   'compiled kernels unavailable: stepping with numpy')
+            self.compiled = False
+
     def advance(self):
         if self.done:
             return
@@ -335,6 +347,8 @@ class ArenaSim(Node):
         self.world.step(cmd)
         self.sense()
         self.publish_step()
+        if self.compiled is not False:
+            self.poll_kernels()
         now = time.monotonic()
         self.lock.stepped(self.stamp_ns, now)
         k = self.world.step_count

@@ -34,6 +34,10 @@ SPEC = Spec(
     Param('ir_noise', float, _W.ir_noise, 'IR noise amplitude at max range', lo=0.0, hi=1.0),
     CONTROL_DT,
     Param('substeps', int, _W.substeps, 'physics substeps per control step', lo=1, hi=1000),
+    Param('compiled', bool, False, 'load the compiled kernels (numba, the same numbers; '
+          'arena_sim.kernels) in the background once stepping has begun, and step with them '
+          'from then on: about 0.14 ms less a step for 10 robots, for 0.5 to 0.75 s of CPU '
+          '(scripts/run turns it on for a phase long enough to pay for it)'),
     IR_MODEL, BUMPER_RADIUS, MODE, REALTIME_FACTOR, STEP_TIMEOUT, CMD_TIMEOUT,
     Param('startup_timeout', float, 60.0, 'wall time to wait for all robots before starting '
           'anyway', 's', lo=0.0, hi=86400.0),

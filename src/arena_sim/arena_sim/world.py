@@ -330,6 +330,13 @@ class Arenas:
                 for i in range(n):
                     self._set_pose(a, i, *poses[a, i])
 
+    def use_kernels(self) -> bool:
+        """From the next step on, sense and step with the compiled kernels (the same numbers)
+        where numba is present; returns whether."""
+        if self.ir.use_kernels(True):
+            self._kernels = self.ir.kernels
+        return self._kernels is not None
+
     # ------------------------------------------------------------------ state
     @property
     def time(self) -> float:

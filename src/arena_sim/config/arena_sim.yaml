@@ -9,6 +9,7 @@ arena_sim:
     ir_noise: 0.05          # uniform IR noise amplitude at max range (paper: +-0.05)
     control_dt: 0.064       # control step [s] (paper: 64 ms)
     substeps: 4             # physics substeps per control step
+    compiled: false         # step with the compiled kernels (numba), loaded once stepping began
     ir_model: linear        # 'linear' (paper's simulation) | 'khepera3' (calibrated table)
     bumper_radius: 0.06     # contact radius [m] (0.065: a 5 mm foam bumper ring)
     mode: lockstep          # 'lockstep' (step when every live robot answered) | 'realtime'

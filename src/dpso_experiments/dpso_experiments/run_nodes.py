@@ -10,6 +10,7 @@ fastdds_localhost.xml (the processes' Fast DDS profile with localhost discovery)
 import json
 import os
 
+from arena_sim import kernels
 from dpso_common import cpus, seeds
 from dpso_common.khepera import CONTROL_DT
 from dpso_robot import spec as robot_spec
@@ -133,6 +134,18 @@ def phase_robots(o, phase):
     return 1 if phase == 'alone' else o['robots']
 
 
+def phase_steps(o, phase):
+    """Control steps a phase simulates (learning: the longest robot's evaluation plan, the
+    final selection included; a test: its repeats), each evaluation with its shuffle."""
+    from .protocol import evaluation_plan
+    if phase == 'learn':
+        evaluations = max(evaluation_plan(o['robots'], o['particles'], o['iterations'],
+                                          final_select(o)))
+    else:
+        evaluations = o['final_test_repeats']
+    return evaluations * (o['eval_seconds'] + o['shuffle_seconds']) / CONTROL_DT
+
+
 def skip_end(o):
     """No end protocol: --skip-final, or never-ending learning (--continuous)."""
     return bool(o['skip_final'] or o.get('continuous'))
@@ -174,7 +187,8 @@ def sim_params(o, out, phase):
              pose_log=pose_path(out, phase),
              tap=os.path.join(tap_dir(out), f'{phase}.tap') if o['record'] else '',
              rejections_file=os.path.join(state_dir(out), 'rejections_arena_sim.json'),
-             lockstep_file=lockstep_path(out, 'arena_sim') if o['mode'] == 'lockstep' else '')
+             lockstep_file=lockstep_path(out, 'arena_sim') if o['mode'] == 'lockstep' else '',
+             compiled=kernels.worth(phase_steps(o, phase), phase_robots(o, phase)))
     if phase != 'learn':
         p['final_test'] = phase
     return p
