@@ -162,19 +162,20 @@ def test_a_respawned_child_that_stays_deaf_is_respawned_again(processes, tmp_pat
     out, starts = tmp_path / 'launch', tmp_path / 'starts'
     starts.mkdir()
     helper = os.path.join(ROOT, 'tests', 'ros_helpers', 'deaf_restart.py')
-    launched = _launch(processes, out, robots=2, particles=2, iterations=6, eval_seconds=2.0,
+    launched = _launch(processes, out, robots=2, particles=2, iterations=10, eval_seconds=2.0,
                        skip_final='true', seed=2, rejoin_timeout=timeout,
                        neighborhood=neighborhood,
                        prefix=f'{sys.executable} {helper} {starts} {victim} {{name}}')
     lines = []
-    assert _wait_for(launched, 'iteration 1/6', lines, 120), ''.join(lines)
+    # the first progress line that names an iteration (at 20 x a line can skip one)
+    assert _wait_for(launched, 'iteration ', lines, 120), ''.join(lines)
     _kill_child(launched, match)
     rest, _ = launched.communicate(timeout=180)
     text = ''.join(lines) + rest
     assert launched.returncode == 0, text
     assert f'{victim} has not rejoined the run' in text and 'run completed' in text, text
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['status'] == 'completed' and summary['iterations_completed'] == 6
+    assert summary['status'] == 'completed' and summary['iterations_completed'] == 10
     assert summary['restarts'] == {victim: 2}
     assert summary['rejoin_retries'] == {victim: 1}
     assert (starts / f'starts_{victim}').read_text() == '3'
