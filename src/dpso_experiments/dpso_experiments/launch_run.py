@@ -35,7 +35,7 @@ from dpso_robot.signing import provision_run
 
 from . import run_nodes
 from .processes import prefix_argv
-from .rejoin import RejoinWatch
+from .rejoin import RejoinWatch, robot_of
 from .results import RunResults
 from .shm import PortReservation
 from .spec import LAUNCH, check, launch_text
@@ -107,7 +107,8 @@ class LaunchRun:
         handlers that follow its process (a respawned one owes a rejoin once it runs)."""
         name, package, executable, params, kw = spec
         words = prefix_argv(self.o['prefix'], name) if self.o.get('prefix') else []
-        cpus = run_nodes.robot_cpus(self.o, int(name[6:])) if name.startswith('robot_') else None
+        r = robot_of(name)
+        cpus = run_nodes.robot_cpus(self.o, r) if r is not None else None
         if cpus and shutil.which('taskset'):      # pin_robots: as scripts/run places them
             words = ['taskset', '-c', ','.join(map(str, cpus))] + words
         if words:                     # launch_ros runs it as shell words before the command

@@ -19,7 +19,7 @@ from dpso_common.config import ConfigError
 from dpso_common.params import declare
 from dpso_common.spin import StopSignal, make_executor
 
-from . import phases, protocol, run_nodes
+from . import phases, run_nodes
 from .monitor import SwarmMonitor
 from .results import RunResults
 from .spec import RESULTS
@@ -61,8 +61,7 @@ class PhaseResults:
         o = self.o
         self.results = RunResults(out, o)
         self.results.load()         # the run's start, what earlier phases found
-        per_robot = max(protocol.evaluation_plan(o['robots'], o['particles'],
-                                                 o['iterations'], run_nodes.final_select(o)))
+        per_robot = run_nodes.learn_evaluations(o)
         self.monitor = SwarmMonitor(o['robots'], o['particles'], iterations=o['iterations'],
                                     key_dir=o['key_dir'], run_nonce=o['run_nonce'],
                                     max_records=2 * per_robot,   # a respawn may redo some

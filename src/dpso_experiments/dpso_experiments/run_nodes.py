@@ -134,15 +134,17 @@ def phase_robots(o, phase):
     return 1 if phase == 'alone' else o['robots']
 
 
-def phase_steps(o, phase):
-    """Control steps a phase simulates (learning: the longest robot's evaluation plan, the
-    final selection included; a test: its repeats), each evaluation with its shuffle."""
+def learn_evaluations(o):
+    """Evaluations of the robot that makes the most while learning (the final selection
+    included: protocol.evaluation_plan)."""
     from .protocol import evaluation_plan
-    if phase == 'learn':
-        evaluations = max(evaluation_plan(o['robots'], o['particles'], o['iterations'],
-                                          final_select(o)))
-    else:
-        evaluations = o['final_test_repeats']
+    return max(evaluation_plan(o['robots'], o['particles'], o['iterations'], final_select(o)))
+
+
+def phase_steps(o, phase):
+    """Control steps a phase simulates (learning: learn_evaluations; a test: its repeats),
+    each evaluation with its shuffle."""
+    evaluations = learn_evaluations(o) if phase == 'learn' else o['final_test_repeats']
     return evaluations * (o['eval_seconds'] + o['shuffle_seconds']) / CONTROL_DT
 
 

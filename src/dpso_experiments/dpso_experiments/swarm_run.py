@@ -19,7 +19,7 @@ from arena_sim import spec as sim_spec
 from dpso_robot.signing import provision_run
 from dpso_common.spin import make_executor
 
-from . import phases, protocol, run_nodes
+from . import phases, run_nodes
 from .arena_changes import ArenaChangeRequests, RefusedChange
 from .monitor import SwarmMonitor
 from .processes import ProcessGroup, executable
@@ -177,8 +177,7 @@ class SwarmRun:
         # our handlers, not rclpy's: Ctrl-C must stop the children and still write the outputs
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         o = self.o
-        final = run_nodes.final_select(vars(o))
-        per_robot = max(protocol.evaluation_plan(o.robots, o.particles, o.iterations, final))
+        per_robot = run_nodes.learn_evaluations(vars(o))
         self.monitor = SwarmMonitor(o.robots, o.particles, iterations=o.iterations,
                                     key_dir=self.key_dir, run_nonce=self.run_nonce,
                                     max_records=2 * per_robot,   # a restart may redo some
