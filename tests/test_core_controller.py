@@ -125,3 +125,29 @@ def test_small_and_batched_logistic_give_the_same_bits():
     one_by_one = np.vstack([ann_step(w[i:i + 1], ir[i:i + 1], prev[i:i + 1]) for i in range(64)])
     assert np.array_equal(batched, one_by_one)
     assert np.any(batched == 0.0) and np.any(batched == 1.0)   # the tails were exercised
+
+
+def test_one_controller_bank_steps_the_batched_bits():
+    """A robot node's bank (n = 1: floats around one einsum) and a row of the engine's batched
+    bank give the same wheel speeds and states to the bit, step after step, saturated and
+    overflowing weights included, across new weights and resets."""
+    rng = np.random.default_rng(11)
+    team = 12
+    w = rng.normal(0, 2, (team, 24))
+    w[6:] *= 100
+    batched = ControllerBank(w, 0.25)
+    single = [ControllerBank(w[i], 0.25) for i in range(team)]
+    for k in range(300):
+        if k % 50 == 49:                        # a new evaluation: new weights, reset state
+            i = int(rng.integers(team))
+            w_new = rng.normal(0, 5, 24)
+            batched.set_weights(i, w_new)
+            batched.reset(i)
+            single[i].set_weights(0, w_new)
+            single[i].reset()
+        ir = rng.uniform(0, 1, (team, 9)) * (rng.random((team, 9)) < 0.5)
+        v = batched.step(ir)
+        for i in range(team):
+            assert np.array_equal(single[i].step(ir[i:i + 1]), v[i:i + 1])
+            assert np.array_equal(single[i].prev, batched.prev[i:i + 1])
+    assert np.any(np.abs(v) == 0.25)            # saturated outputs were exercised

@@ -74,3 +74,22 @@ def test_accumulator_robots_are_independent_and_reset():
     assert acc.performance()[1] == 1.0
     acc.reset()
     assert acc.steps.tolist() == [0, 0, 0]
+
+
+def test_one_robot_in_floats_sums_the_batched_bits():
+    """A robot node's accumulator (n = 1, plain floats) and a row of the engine's (n = 4) hold
+    the same sums to the bit, with speeds beyond the maximum and readings outside [0, 1]."""
+    rng = np.random.default_rng(9)
+    team = 4
+    batched = PerformanceAccumulator(n=team, max_speed=M)
+    single = [PerformanceAccumulator(n=1, max_speed=M) for _ in range(team)]
+    for t in range(500):
+        v = rng.uniform(-1.5 * M, 1.5 * M, (team, 2))
+        ir = rng.uniform(-0.2, 1.2, (team, 9))
+        batched.add(v, ir)
+        for i in range(team):
+            single[i].add(v[i:i + 1], ir[i:i + 1])
+    for i in range(team):
+        for a, b in zip(single[i].terms(), batched.terms()):
+            assert a[0] == b[i]
+        assert single[i].performance()[0] == batched.performance()[i] > 0.0

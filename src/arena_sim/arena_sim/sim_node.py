@@ -8,7 +8,8 @@ Per robot ``i`` (namespace ``robot_<i>``, relative names):
   (best effort, keep last 5), ``header.stamp`` = sim time at which the readings were taken;
   joint_states only while someone subscribes (checked every 0.5 wall s: the robot node does not,
   a recorder does);
-* subscribes ``robot_<i>/cmd_vel`` (geometry_msgs/TwistStamped, reliable, keep last 10).
+* subscribes ``robot_<i>/cmd_vel`` (geometry_msgs/TwistStamped, best effort, keep last 20: it
+  matches reliable and best-effort publishers alike).
 
 Global: ``/clock`` (rosgraph_msgs/Clock, reliable keep last 10, which best-effort clock subscribers
 such as rclpy's TimeSource also match), ``/arena_sim/true_poses`` (dpso_interfaces/TruePoses,
@@ -88,6 +89,11 @@ from .spec import SPEC
 from .world import World, WorldConfig
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+# commands: best effort, which matches the robots' reliable publishers. A reliable reader makes
+# each robot's writer wake its Fast DDS event thread at every command (heartbeat timers): 0.13
+# against 0.09 ms of a robot's CPU per step in a bare lockstep ping-pong. A command lost on
+# the way is asked for again with the reading (lockstep), or superseded 64 ms later (realtime).
+CMD_SUB = qos.SENSOR_SUB
 # true poses: a deep history, so that an emulator that falls behind the lockstep for a moment
 # loses no step (a lost step is a lost relative-positioning round)
 POSES_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -186,7 +192,7 @@ class ArenaSim(Node):
                 JointState, f'robot_{i}/joint_states', qos_profile_sensor_data))
             # the bytes: read with struct (dpso_common.cdr), the tap stores them as they came
             self.create_subscription(TwistStamped, f'robot_{i}/cmd_vel',
-                                     lambda d, i=i: self.on_cmd_bytes(i, d), RELIABLE_10,
+                                     lambda d, i=i: self.on_cmd_bytes(i, d), CMD_SUB,
                                      raw=True)
         self.recorder_matched, self.recorder_since = set(), None
         if self.wait_for_recorder:

@@ -74,7 +74,11 @@ def wheel_speeds(outputs, max_speed=MAX_WHEEL_SPEED):
 
 
 class ControllerBank:
-    """Controllers of n robots updated together (one ann_step per call)."""
+    """Controllers of n robots updated together (one ann_step per call).
+
+    One robot (a robot node, n = 1) steps in plain floats around one einsum for both neurons'
+    sums (step_one): the same operations in the same order as ann_step, so the same bits
+    (tests/test_controller.py), with one numpy call a step instead of some twenty."""
 
     def __init__(self, weights, max_speed=MAX_WHEEL_SPEED):
         w = np.array(weights, dtype=float, ndmin=2)
@@ -83,6 +87,14 @@ class ControllerBank:
         self.weights = w
         self.max_speed = float(max_speed)
         self.prev = np.full((w.shape[0], 2), INITIAL_OUTPUT)
+        if w.shape[0] == 1:
+            self._cache_one()
+
+    def _cache_one(self):
+        """n = 1: both neurons' IR weights as one (2, 9) array, the other weights as floats."""
+        w = self.weights[0]
+        self._w_ir = np.ascontiguousarray(np.stack([w[_L_IR], w[_R_IR]]))
+        self._w_rest = w.tolist()
 
     @property
     def n(self):
@@ -94,6 +106,8 @@ class ControllerBank:
         if w.shape != (NUM_WEIGHTS,):
             raise ValueError(f'weights must have shape ({NUM_WEIGHTS},)')
         self.weights[i] = w
+        if self.n == 1:
+            self._cache_one()
 
     def reset(self, i=None):
         """Previous outputs back to 0.5 (all robots, or robot i)."""
@@ -104,5 +118,19 @@ class ControllerBank:
 
     def step(self, ir):
         """ir (n, 9) in [0, 1] -> wheel speeds (n, 2) [m/s], a new array."""
+        if self.n == 1:
+            return np.array([self.step_one(ir)])
         ann_step(self.weights, np.asarray(ir, dtype=float), self.prev, out=self.prev)
         return wheel_speeds(self.prev, self.max_speed)
+
+    def step_one(self, ir):
+        """n = 1: 9 IR readings in [0, 1] -> (left, right) wheel speeds [m/s], as ann_step
+        and wheel_speeds compute them."""
+        w = self._w_rest
+        pl, pr = self.prev[0].tolist()
+        left, right = np.einsum('ij,j->i', self._w_ir, np.ravel(ir)).tolist()
+        left = _logistic(left + w[9] + w[20] * pl + w[21] * pr)
+        right = _logistic(right + w[19] + w[22] * pl + w[23] * pr)
+        self.prev[0] = (left, right)
+        m = self.max_speed
+        return left * (2.0 * m) - m, right * (2.0 * m) - m

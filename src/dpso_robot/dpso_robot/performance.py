@@ -14,7 +14,12 @@ from dpso_common.khepera import MAX_WHEEL_SPEED, NUM_SENSORS
 
 
 class PerformanceAccumulator:
-    """Running sums of the three terms for n robots."""
+    """Running sums of the three terms for n robots.
+
+    One robot (a robot node) is summed in plain floats: the same IEEE operations on the same
+    values as the array path, so the same bits (tests/test_performance.py), without the dozen
+    numpy calls a step costs, which in a node woken among a dozen processes cost far more than
+    the arithmetic (a cold cache at every reading)."""
 
     def __init__(self, n=1, max_speed=MAX_WHEEL_SPEED):
         self.n = int(n)
@@ -23,6 +28,7 @@ class PerformanceAccumulator:
         self._turn = np.zeros(self.n)
         self._ir = np.zeros((self.n, NUM_SENSORS))
         self.steps = np.zeros(self.n, dtype=np.int64)
+        self._one = self.n == 1
 
     def reset(self, i=None):
         """Start a new evaluation for all robots, or for robot i only."""
@@ -34,6 +40,8 @@ class PerformanceAccumulator:
 
     def add(self, v, ir):
         """One control step: wheel speeds v (n, 2) [m/s], IR readings (n, 9)."""
+        if self._one:
+            return self.add_one(*np.ravel(v).tolist(), np.ravel(ir).tolist())
         v = np.asarray(v, dtype=float).reshape(self.n, 2)
         ir = np.asarray(ir, dtype=float).reshape(self.n, NUM_SENSORS)
         s = self._scale
@@ -42,6 +50,15 @@ class PerformanceAccumulator:
         self._turn += np.minimum(np.abs(v[:, 0] - v[:, 1]) * s, 1.0)
         self._ir += np.minimum(np.maximum(ir, 0.0), 1.0)    # = np.clip, less overhead
         self.steps += 1
+
+    def add_one(self, v_left, v_right, ir):
+        """add() for one robot in plain floats (n = 1): wheel speeds [m/s], 9 IR readings."""
+        s = self._scale
+        self._speed[0] += min((abs(v_left) + abs(v_right)) * s, 1.0)
+        self._turn[0] += min(abs(v_left - v_right) * s, 1.0)
+        acc = self._ir[0]
+        acc[:] = [a + min(max(x, 0.0), 1.0) for a, x in zip(acc.tolist(), ir)]
+        self.steps[0] += 1
 
     def terms(self):
         """(V, dv, i), each (n,); zeros where no steps were added."""

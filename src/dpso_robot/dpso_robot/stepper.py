@@ -122,10 +122,14 @@ class SwarmStepper:
                 if seg.kind == 'shuffle' and seg.reposition:
                     repositions.append(int(i))
             self._update_left()
+        m = self.max_speed
+        if self.n == 1:                 # a robot node: floats, the same numbers (see the bank)
+            cmd = self.bank.step_one(ir) if self._is_eval[0, 0] else self._fixed_cmd[0].tolist()
+            self._scored[0] = [min(max(c, -m), m) for c in cmd]
+            return np.array([cmd], dtype=float), events, repositions
         v = self.bank.step(ir)
         # controller output while evaluating, constant shuffle speeds, or 0 when done (a new array)
         cmd = np.where(self._is_eval, v, self._fixed_cmd)
-        m = self.max_speed
         np.minimum(np.maximum(cmd, -m, out=self._scored), m, out=self._scored)
         return cmd, events, repositions
 
