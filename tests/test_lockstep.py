@@ -91,3 +91,30 @@ def test_a_robot_still_owed_gets_its_reading_again_until_it_answers_or_is_silenc
     assert t.silenced == [2] and t.remind == []      # step_timeout: no more reminders
     lk.stepped(2 * DT, 12.0)                         # a new step: late counts from it
     assert lk.tick(12.4, ALL).remind == [] and lk.tick(12.5, ALL).remind == [0, 1]
+
+
+def test_the_counted_answers_agree_with_the_flags_through_any_history():
+    """may_step counts the owed robots once per step and then counts answers down; through a
+    random history of commands (this step's, stale, repeated, future), activations, silences,
+    comebacks and steps it must say exactly what the flags say."""
+    rng = np.random.default_rng(2)
+    n = 6
+    lk = started(n)
+    active = np.ones(n, dtype=bool)
+    now, k = 0.0, 0
+    for _ in range(5000):
+        now += 0.05
+        r = rng.random()
+        i = int(rng.integers(n))
+        if r < 0.6:
+            lk.command(i, (k - int(rng.random() < 0.1) + int(rng.random() < 0.05)) * DT, now)
+        elif r < 0.7:
+            active[i] = not active[i]           # set_active flips a robot (in place)
+        elif r < 0.8:
+            lk.tick(now + rng.uniform(0, 2.0), active)      # may silence the late ones
+        driving = active & lk.live
+        expect = bool(driving.any()) and not (driving & ~lk.answered).any()
+        assert lk.may_step(active) == expect
+        if expect and rng.random() < 0.9:
+            k += 1
+            lk.stepped(k * DT, now)

@@ -44,6 +44,9 @@ class Lockstep:
         self.stamp_ns = 0                           # the current step's stamp
         self.wall0 = self.step_wall = self.last_republish = now
         self.stale_commands = 0
+        self._driving = None        # active & live, as may_step last counted it (None: recount)
+        self._active_key = b''      # the active flags it was counted for
+        self._owed = 0              # of those, how many have not answered the current step
 
     # --- commands ---------------------------------------------------------------------
     def command(self, i, stamp_ns, now):
@@ -53,6 +56,8 @@ class Lockstep:
         if stamp_ns > self.stamp_ns:
             return FUTURE, False
         if stamp_ns == self.stamp_ns:
+            if self._driving is not None and not self.answered[i] and self._driving[i]:
+                self._owed -= 1
             self.answered[i] = True
             verdict = ACCEPTED
         else:
@@ -69,6 +74,7 @@ class Lockstep:
         if self.live[i]:
             return False
         self.live[i] = True
+        self._driving = None
         return True
 
     # --- stepping ---------------------------------------------------------------------
@@ -79,16 +85,26 @@ class Lockstep:
         return active & self.live & ~self.answered
 
     def may_step(self, active):
-        """Started, someone active and live to drive the world, and nobody still owed."""
-        if not self.started:        # (array methods: np.any's wrapper costs more than the test)
+        """Started, someone active and live to drive the world, and nobody still owed.
+
+        Asked at every command: the robots that drive and how many of them are still owed
+        are counted once per step (again when `active` or who is live changes), then each
+        command that answers counts down; no array operation for the commands in between."""
+        if not self.started:
             return False
-        driving = active & self.live
-        return bool(driving.any()) and not (driving & ~self.answered).any()
+        key = active.tobytes()
+        if self._driving is None or key != self._active_key:
+            self._driving = active & self.live
+            self._active_key = key
+            self._owed = int(np.count_nonzero(self._driving & ~self.answered))
+            self._any_driving = bool(self._driving.any())
+        return self._any_driving and self._owed == 0
 
     def stepped(self, stamp_ns, now):
         """The world took a step; its readings (stamped stamp_ns) went out at `now`."""
         self.stamp_ns = stamp_ns
         self.answered[:] = False
+        self._driving = None
         self.step_wall = self.last_remind = now
 
     # --- watchdog ---------------------------------------------------------------------
@@ -98,6 +114,7 @@ class Lockstep:
             if now - self.wall0 >= self.startup_timeout:
                 missing = np.flatnonzero(active & ~self.answered)
                 self.live[missing] = False
+                self._driving = None
                 t.start_missing = missing.tolist()
             elif now - self.last_republish >= self.startup_republish:
                 t.republish, self.last_republish = True, now
@@ -111,6 +128,7 @@ class Lockstep:
             return t
         if now - self.step_wall >= self.step_timeout:
             self.live[late] = False
+            self._driving = None
             t.silenced = np.flatnonzero(late).tolist()
             self.last_republish = now
         elif now - self.last_remind >= self.owed_republish:
@@ -121,4 +139,5 @@ class Lockstep:
         """Realtime mode: robots whose commands stopped for cmd_timeout, marked silent now."""
         silent = (now - self.last_cmd_wall > self.cmd_timeout) & self.live
         self.live[silent] = False
+        self._driving = None
         return np.flatnonzero(silent).tolist()
