@@ -78,7 +78,7 @@ class ControllerBank:
 
     One robot (a robot node, n = 1) steps in plain floats around one einsum for both neurons'
     sums (step_one): the same operations in the same order as ann_step, so the same bits
-    (tests/test_controller.py), with one numpy call a step instead of some twenty."""
+    (tests/test_core_controller.py), with one numpy call a step instead of some twenty."""
 
     def __init__(self, weights, max_speed=MAX_WHEEL_SPEED):
         w = np.array(weights, dtype=float, ndmin=2)

@@ -17,7 +17,7 @@ class PerformanceAccumulator:
     """Running sums of the three terms for n robots.
 
     One robot (a robot node) is summed in plain floats: the same IEEE operations on the same
-    values as the array path, so the same bits (tests/test_performance.py), without the dozen
+    values as the array path, so the same bits (tests/test_core_performance.py), without the dozen
     numpy calls a step costs, which in a node woken among a dozen processes cost far more than
     the arithmetic (a cold cache at every reading)."""
 
