@@ -47,6 +47,7 @@ class Lockstep:
         self._driving = None        # active & live, as may_step last counted it (None: recount)
         self._active_key = b''      # the active flags it was counted for
         self._owed = 0              # of those, how many have not answered the current step
+        self._any_driving = False   # whether anyone drives at all
 
     # --- commands ---------------------------------------------------------------------
     def command(self, i, stamp_ns, now):

@@ -15,6 +15,8 @@ from dpso_common import cpus, seeds
 from dpso_common.khepera import CONTROL_DT
 from dpso_robot import spec as robot_spec
 
+from .protocol import evaluation_plan
+
 DDS_PROFILES = 'FASTRTPS_DEFAULT_PROFILES_FILE'    # Fast DDS reads its defaults from it
 
 
@@ -137,7 +139,6 @@ def phase_robots(o, phase):
 def learn_evaluations(o):
     """Evaluations of the robot that makes the most while learning (the final selection
     included: protocol.evaluation_plan)."""
-    from .protocol import evaluation_plan
     return max(evaluation_plan(o['robots'], o['particles'], o['iterations'], final_select(o)))
 
 

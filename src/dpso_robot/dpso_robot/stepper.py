@@ -123,7 +123,8 @@ class SwarmStepper:
                     repositions.append(int(i))
             self._update_left()
         m = self.max_speed
-        if self.n == 1:                 # a robot node: floats, the same numbers (see the bank)
+        if self.n == 1:     # a robot node: floats, the same numbers (see the bank); outside an
+            # evaluation its network is not stepped: its state is reset when the next begins
             cmd = self.bank.step_one(ir) if self._is_eval[0, 0] else self._fixed_cmd[0].tolist()
             self._scored[0] = [min(max(c, -m), m) for c in cmd]
             return np.array([cmd], dtype=float), events, repositions
