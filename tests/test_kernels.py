@@ -82,6 +82,35 @@ def test_one_run_of_the_papers_length_pays_for_the_kernels(monkeypatch):
     assert not kernels.worth(steps(1, 1), 1)
 
 
+_LOAD_AND_STEP = """
+import numpy as np
+from arena_sim.world import Arenas, WorldConfig
+w = Arenas(WorldConfig(n_robots=4), [np.random.default_rng(0)], compiled=True)
+assert w.ir.kernels is not None
+w.step(np.full((1, 4, 2), 0.1))
+w.ir_readings()
+"""
+
+
+def test_a_second_process_loads_the_kernels_from_the_cache(tmp_path):
+    """What the first process compiled, every later one loads: it adds nothing to the cache
+    (a kernel whose cache entry never matched was compiled again in each process, about 1 s
+    of CPU, and the cache grew by one entry a process)."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), DPSO_NUMBA='1')
+
+    def files():
+        return sorted(p.name for p in tmp_path.rglob('*') if p.is_file())
+
+    subprocess.run([sys.executable, '-c', _LOAD_AND_STEP], env=env, check=True, timeout=300)
+    first = files()
+    assert sum(f.endswith('.nbc') for f in first) >= 5      # every kernel was cached
+    subprocess.run([sys.executable, '-c', _LOAD_AND_STEP], env=env, check=True, timeout=300)
+    assert files() == first
+
+
 def _numbers(out):
     if isinstance(out, dict):
         return {k: _numbers(v) for k, v in out.items() if 'wall' not in k}
