@@ -207,10 +207,10 @@ def test_robots_are_spread_over_the_cpus_the_run_may_use():
 
 def test_lockstep_robots_wait_and_report_as_a_fast_run_needs():
     """In lockstep a robot holds a segment end for what it needs (lockstep_wait) and sends
-    its periodic status every 64 readings (the monitor verifies each one); in real time it
+    its periodic status every 256 readings (the monitor verifies each one); in real time it
     waits for nothing and keeps the node's status period, about once a wall second."""
     from dpso_experiments import run_nodes
-    for mode, wait, every in (('lockstep', run_nodes.LOCKSTEP_WAIT, 64),
+    for mode, wait, every in (('lockstep', run_nodes.LOCKSTEP_WAIT, 256),
                               ('realtime', 0.0, ROBOT['status_every'].default)):
         p = run_nodes.robot_params(run.options(['--mode', mode]), '/tmp/out', 0, 'learn',
                                    '/tmp/keys')

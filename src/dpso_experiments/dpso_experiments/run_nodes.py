@@ -83,10 +83,11 @@ def run_dds_profile(discovery_range, domain_id, participants, out):
 
 PHASES = ('learn', 'alone', 'team')     # learning, then the end protocol's two tests
 STAGGER_BASE = 5.0   # [s] of sim time before the first staggered robot starts
-# lockstep: a robot's periodic learning status every 64 readings, not the node's 16 (events
-# still send one at once): at 20 x real time 16 readings make 20 statuses a robot a wall
-# second, and the monitor verifies each (0.34-0.36 ms of its CPU a step; 0.23-0.24 with 64)
-LOCKSTEP_STATUS_EVERY = 64
+# lockstep: a robot's periodic learning status every 256 readings (16 s of sim time), not the
+# node's 16 (events still send one at once): each is signed by its robot and verified by the
+# monitor, about 0.5 ms of CPU a robot, and all robots send theirs at the same step (a 10-robot
+# learning run went from 23.1 to 28.1 x with 256 instead of 64, six ABBA pairs)
+LOCKSTEP_STATUS_EVERY = 256
 LOCKSTEP_WAIT = 5.0  # [wall s] a robot holds a reading for relative positions / bests
                      # (less than the default step_timeout: the robot gives up first)
 
