@@ -40,3 +40,22 @@ def test_a_torn_last_row_is_dropped_and_a_missing_file_is_empty(tmp_path):
     (t, _, poses), = read(str(path))
     assert np.array_equal(t, [0.0, 0.064]) and np.array_equal(poses[1], np.ones((2, 3)))
     assert read(str(tmp_path / 'missing.f64')) == []
+
+
+def test_a_runs_step_walls_and_stalls_come_from_its_pose_file(tmp_path):
+    """The wall time of each simulated step, from the first after step 0 (start-up is not a
+    step), and what the slow ones hold: 100 steps of 1 ms and two stalls of 10 ms hold
+    2 x 9 ms of the 120 ms beyond the median."""
+    from dpso_experiments.pose_log import PoseLog, stalls
+    walls = [50.0, 60.0]                        # step 0 at start-up, step 1 ten seconds later
+    for k in range(102):
+        walls.append(walls[-1] + (0.010 if k in (30, 70) else 0.001))
+    rows = [(0.064 * k, w, np.zeros((2, 3))) for k, w in enumerate(walls)]
+    bw = BackgroundWriter()
+    write(tmp_path / 'learn.f64', 2, rows, bw)
+    bw.close()
+    w = PoseLog(str(tmp_path)).step_walls('learn')
+    assert len(w) == 102 and np.isclose(w.sum(), 0.120)
+    med, n, share = stalls(w)
+    assert np.isclose(med, 0.001) and n == 2 and np.isclose(share, 0.018 / 0.120)
+    assert PoseLog(str(tmp_path)).step_walls('team') is None

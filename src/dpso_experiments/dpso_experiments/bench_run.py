@@ -2,7 +2,9 @@
 (`python -m dpso_experiments.run ... --skip-final`), learning phase only, beside the echo bench
 (arena_sim.bench_ros: the same simulator answered by trivial robots) measured in the same
 invocation, so the ratio to the transport's ceiling shows. Prints the CPU each process spent per
-control step in the learning phase (where the time goes), the start-up time, and last
+control step in the learning phase (where the time goes), the wall time of its steps (the
+simulator's pose file: the median, and what the steps slower than 3 x that hold), the start-up
+time, and last
 `run_realtime_factor: X x` (summary.json's learning_realtime_factor).
 
     python -m dpso_experiments.bench_run [--robots 10] [--iterations 3] [--eval-seconds 10]
@@ -23,6 +25,8 @@ import tempfile
 import time
 
 from arena_sim import bench_ros
+
+from .pose_log import PoseLog, stalls
 
 CONTROL_DT = 0.064
 
@@ -60,6 +64,7 @@ def learning_run(args, out):
         raise SystemExit(f'scripts/run failed with exit code {proc.returncode}')
     with open(os.path.join(out, 'summary.json')) as f:
         s = json.load(f)
+    s['step_walls'] = PoseLog(os.path.join(out, 'poses')).step_walls('learn')
     start = t0 + s['startup_seconds']           # the first simulated step (to ~0.1 s)
     end = start + s['sim_seconds'] / s['learning_realtime_factor']    # the last one
     base, last = {}, {}
@@ -123,6 +128,11 @@ def main(argv=None):
         f'{k} {1e3 * v:.2f} ms' for k, v in sorted(cpu.items()) if not k.startswith('robot_'))
         + (f', each robot {1e3 * sum(robots) / len(robots):.2f} ms' if robots else '')
         + f', total {1e3 * sum(cpu.values()):.2f} ms')
+    if s['step_walls'] is not None:
+        med, n, share = stalls(s['step_walls'])
+        print(f'steps: median {1e3 * med:.2f} ms of wall time; {n} steps over 3 x that (segment '
+              f'ends, statuses): their time beyond the median is {100 * share:.0f} % of the '
+              'learning phase')
     print(f"echo: cpu_per_step simulator {1e3 * echo['sim_cpu_per_step']:.2f} ms, each echo "
           f"robot {1e3 * echo['robot_cpu_per_step']:.2f} ms")
     if a.profile:

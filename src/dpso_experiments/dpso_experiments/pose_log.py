@@ -40,3 +40,22 @@ class PoseLog:
             return None
         t, wall, _ = got
         return float(wall[1]), float(t[-1] - t[1]), float(wall[-1] - wall[1])
+
+    def step_walls(self, phase):
+        """Wall seconds each simulated step of a phase took (from the first step after step 0
+        on: the rows' wall times, differenced), or None before three steps."""
+        got = self._latest(phase)
+        if got is None or len(got[0]) < 3:
+            return None
+        return np.diff(got[1][1:])
+
+
+def stalls(step_walls, over=3.0):
+    """(median step [s], steps that took more than `over` x the median, the share of the
+    phase's wall time above the median that those steps hold): where a lockstep run's time goes
+    beyond its plain steps (segment ends, statuses, a slow robot)."""
+    w = np.asarray(step_walls, dtype=float)
+    med = float(np.median(w))
+    slow = w > over * med
+    total = float(w.sum())
+    return med, int(slow.sum()), float((w[slow] - med).sum() / total) if total > 0 else 0.0
