@@ -214,3 +214,22 @@ def test_an_earlier_run_in_out_is_moved_aside_whole_and_other_files_are_left(tmp
         assert (tmp_path / f'run.{n}' / 'notes.txt').read_text() == 'mine'
         out.mkdir()
         (out / 'notes.txt').write_text('mine')
+
+
+def test_the_monitor_counts_sim_time_from_the_simulators_clock():
+    """A simulator killed between two of the robots' statuses (every 256 readings in lockstep)
+    still has its whole time counted: the monitor also hears /clock; a late /clock of the dead
+    simulator adds nothing to the new one's; /clock is not a message from the swarm."""
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from dpso_experiments.monitor import SwarmMonitor
+    from dpso_experiments.sim_time import SimTime
+    m = SwarmMonitor.__new__(SwarmMonitor)      # its bookkeeping only, no ROS
+    m.phase, m.sim_time, m.callbacks = 'learn', SimTime(), 0
+    m.on_clock(Clock(clock=Time(sec=40, nanosec=960_000_000)))
+    assert m.sim_seconds == pytest.approx(40.96)
+    m.simulator_restarted()
+    m.on_clock(Clock(clock=Time(sec=41, nanosec=0)))        # the dead one's, late
+    m.on_clock(Clock(clock=Time(sec=1, nanosec=24_000_000)))
+    assert m.sim_seconds == pytest.approx(40.96 + 1.024)
+    assert m.callbacks == 0

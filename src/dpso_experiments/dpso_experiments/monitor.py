@@ -1,5 +1,5 @@
 """Listens to the swarm channel of a distributed run: evaluation records, particle bests and
-learning status. Builds the per-iteration history (protocol.history_row) from them; an
+learning status (and the simulator's /clock, for the sim time covered). Builds the per-iteration history (protocol.history_row) from them; an
 evaluation's kind (new, best, select, fixed) is the one its record says.
 
 It checks everything as strictly as the robots do: the content (dpso_robot.validation), then
@@ -13,6 +13,8 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
 from dpso_common import diagnostics, qos
@@ -23,6 +25,7 @@ from . import protocol
 from .rejoin import EMULATOR
 from .sim_time import SimTime
 
+CLOCK_SUB = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
 KIND_NAME = {EvaluationRecord.KIND_NEW: 'new', EvaluationRecord.KIND_BEST: 'best',
              EvaluationRecord.KIND_SELECT: 'select', EvaluationRecord.KIND_FIXED: 'fixed'}
 
@@ -56,6 +59,10 @@ class SwarmMonitor(Node):
         for r in range(robots):
             self.create_subscription(LearningStatus, f'/robot_{r}/learning_status',
                                      self.on_status, qos.STATUS_SUB)
+        # the simulator's clock (every clock_every steps; none on real robots) says how far
+        # sim time went between the robots' statuses: a simulator killed between two of them
+        # still has its whole time counted (statuses come every 256 readings in lockstep)
+        self.create_subscription(Clock, '/clock', self.on_clock, CLOCK_SUB)
         if watch_emulator:       # whether a restarted emulator rejoined (rejoin.py)
             self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
@@ -95,6 +102,10 @@ class SwarmMonitor(Node):
         t = h.stamp.sec + h.stamp.nanosec * 1e-9
         self.sim_time.stamp(self.phase, t)
         return t
+
+    def on_clock(self, m):
+        """Sim time only: not a message from the swarm (callbacks, heard are the robots')."""
+        self.sim_time.stamp(self.phase, m.clock.sec + m.clock.nanosec * 1e-9)
 
     def on_eval(self, m):
         self.callbacks += 1
