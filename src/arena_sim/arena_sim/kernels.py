@@ -12,9 +12,10 @@ import os
 
 _loaded = None
 # What loading the kernels costs a process (numba and the cached machine code: 0.7 to 0.8 s of
-# CPU measured here, most of it numba's own initialisation at the first call), against what they save a simulation: about 150 us per control step
-# whatever its size (the numpy code's per-call overhead: 175 us for one 10-robot arena) and
-# 0.4 us per robot and step stepped together (a batch's arithmetic).
+# CPU measured here, most of it numba's own initialisation at the first call), against what
+# they save a simulation: about 150 us per control step whatever its size (the numpy code's
+# per-call overhead: 175 us for one 10-robot arena) and 0.4 us per robot and step stepped
+# together (a batch's arithmetic).
 LOAD_SECONDS = 1.0
 SAVED_PER_STEP = 150e-6
 SAVED_PER_ROBOT_STEP = 0.4e-6

@@ -1,6 +1,7 @@
 """Listens to the swarm channel of a distributed run: evaluation records, particle bests and
-learning status (and the simulator's /clock, for the sim time covered). Builds the per-iteration history (protocol.history_row) from them; an
-evaluation's kind (new, best, select, fixed) is the one its record says.
+learning status (and the simulator's /clock, for the sim time covered). Builds the
+per-iteration history (protocol.history_row) from them; an evaluation's kind (new, best,
+select, fixed) is the one its record says.
 
 It checks everything as strictly as the robots do: the content (dpso_robot.validation), then
 the sender's signature, rate and replay (dpso_robot.signing); rejected messages are counted
