@@ -25,3 +25,6 @@ SENSOR_SUB = QoSProfile(depth=20, reliability=QoSReliabilityPolicy.BEST_EFFORT,
 # last layout, kept for late joiners.
 OBSTACLES = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
                        durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# /clock where only the newest matters (the monitor's sim time): best effort, the last one
+CLOCK_SUB = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT,
+                       durability=QoSDurabilityPolicy.VOLATILE)

@@ -14,7 +14,6 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from dpso_interfaces.msg import EvaluationRecord, LearningStatus, ParticleBest
@@ -26,7 +25,6 @@ from . import protocol
 from .rejoin import EMULATOR
 from .sim_time import SimTime
 
-CLOCK_SUB = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
 KIND_NAME = {EvaluationRecord.KIND_NEW: 'new', EvaluationRecord.KIND_BEST: 'best',
              EvaluationRecord.KIND_SELECT: 'select', EvaluationRecord.KIND_FIXED: 'fixed'}
 
@@ -63,7 +61,7 @@ class SwarmMonitor(Node):
         # the simulator's clock (every clock_every steps; none on real robots) says how far
         # sim time went between the robots' statuses: a simulator killed between two of them
         # still has its whole time counted (statuses come every 256 readings in lockstep)
-        self.create_subscription(Clock, '/clock', self.on_clock, CLOCK_SUB)
+        self.create_subscription(Clock, '/clock', self.on_clock, qos.CLOCK_SUB)
         if watch_emulator:       # whether a restarted emulator rejoined (rejoin.py)
             self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
         diagnostics.publish_periodically(self, lambda: [diagnostics.status(
