@@ -43,7 +43,8 @@ def _sample(pids_path, monitor_pid):
 
 
 def learning_run(args, out):
-    """(summary.json, {process: CPU s per control step of the learning phase})."""
+    """(summary.json, {process: CPU s per control step of the learning phase}, the wall s of
+    each of its steps or None)."""
     cmd = [sys.executable, '-m', 'dpso_experiments.run', '--robots', str(args.robots),
            '--particles', str(args.robots), '--iterations', str(args.iterations),
            '--eval-seconds', str(args.eval_seconds), '--neighborhood', args.neighborhood,
@@ -64,7 +65,6 @@ def learning_run(args, out):
         raise SystemExit(f'scripts/run failed with exit code {proc.returncode}')
     with open(os.path.join(out, 'summary.json')) as f:
         s = json.load(f)
-    s['step_walls'] = PoseLog(os.path.join(out, 'poses')).step_walls('learn')
     start = t0 + s['startup_seconds']           # the first simulated step (to ~0.1 s)
     end = start + s['sim_seconds'] / s['learning_realtime_factor']    # the last one
     base, last = {}, {}
@@ -83,7 +83,7 @@ def learning_run(args, out):
     for key, c in last.items():
         if key in base:
             cpu[key[0]] = cpu.get(key[0], 0.0) + (c - base[key]) / steps
-    return s, cpu
+    return s, cpu, PoseLog(os.path.join(out, 'poses')).step_walls('learn')
 
 
 def print_top(path, summary, top=12):
@@ -117,7 +117,7 @@ def main(argv=None):
     echo = bench_ros.run(a.echo_seconds, a.robots, pin_robots=a.pin_robots)
     tmp = tempfile.mkdtemp(prefix='bench_run_')
     try:
-        s, cpu = learning_run(a, os.path.join(tmp, 'run'))
+        s, cpu, walls = learning_run(a, os.path.join(tmp, 'run'))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     robots = [v for k, v in cpu.items() if k.startswith('robot_')]
@@ -128,8 +128,8 @@ def main(argv=None):
         f'{k} {1e3 * v:.2f} ms' for k, v in sorted(cpu.items()) if not k.startswith('robot_'))
         + (f', each robot {1e3 * sum(robots) / len(robots):.2f} ms' if robots else '')
         + f', total {1e3 * sum(cpu.values()):.2f} ms')
-    if s['step_walls'] is not None:
-        med, n, share = stalls(s['step_walls'])
+    if walls is not None:
+        med, n, share = stalls(walls)
         print(f'steps: median {1e3 * med:.2f} ms of wall time; {n} steps over 3 x that (segment '
               f'ends, statuses): their time beyond the median is {100 * share:.0f} % of the '
               'learning phase')
