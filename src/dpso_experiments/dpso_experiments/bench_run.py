@@ -7,8 +7,15 @@ simulator's pose file: the median, and what the steps slower than 3 x that hold)
 time, and last
 `run_realtime_factor: X x` (summary.json's learning_realtime_factor).
 
-    python -m dpso_experiments.bench_run [--robots 10] [--iterations 3] [--eval-seconds 10]
+    python -m dpso_experiments.bench_run [--robots 10] [--iterations 10] [--eval-seconds 30]
                                          [--profile DIR] [--no-pin-robots]
+
+The run's length is scripts/run's by default (10 iterations of 30 s evaluations: a learning
+phase of about 695 sim s, 10,860 steps, 20 to 30 s of wall time here), so the figure is the
+one users' runs get. A shorter run (--iterations 3 --eval-seconds 10: 94 sim s, 1,470 steps,
+about 3 s) is quicker but reads lower: its segment ends come 2.5 times as often per step, and
+it is too short to pay for the simulator's compiled kernels (kernels.worth), so it senses with
+numpy throughout.
 
 --profile DIR runs every node under cProfile (DPSO_PROFILE, dpso_common.spin), prints the top
 of the simulator's and robot_0's profiles and leaves all of them in DIR; profiling slows the
@@ -27,6 +34,7 @@ import time
 from arena_sim import bench_ros
 
 from .pose_log import PoseLog, stalls
+from .spec import SPEC
 
 CONTROL_DT = 0.064
 
@@ -103,8 +111,10 @@ def print_top(path, summary, top=12):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--robots', type=int, default=10)
-    ap.add_argument('--iterations', type=int, default=3)
-    ap.add_argument('--eval-seconds', type=float, default=10.0)
+    ap.add_argument('--iterations', type=int, default=SPEC['iterations'].default,
+                    help="PSO iterations (default: scripts/run's)")
+    ap.add_argument('--eval-seconds', type=float, default=SPEC['eval_seconds'].default,
+                    help="length of one evaluation [s] (default: scripts/run's)")
     ap.add_argument('--neighborhood', default='lbest', choices=['lbest', 'model_a', 'model_b'])
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--echo-seconds', type=float, default=10.0,
