@@ -29,3 +29,49 @@ def test_the_step_that_starts_a_shuffle_waits_for_the_late_service(tmp_path, pro
     assert r['requests'] == [dict(step=10, robot_id=0, answered=False)], (r, log)
     assert r['latency'][10] > 1.5
     assert 'randomize_pose is not available (yet)' in log
+
+
+def test_the_simulator_serves_every_robots_request_of_one_step(ros_env, monkeypatch):
+    """All 30 robots ask to be moved at the same step (their shuffles begin together), while the
+    simulator is busy and the robots too: every robot gets its answer. The queues used to be
+    rclpy's default of 10: at the simulator the other 20 requests were dropped unseen, and at
+    each robot (rmw_fastrtps sends every response to every client) its own response could be
+    overwritten by the others'; those robots were served only at the lockstep's reminders 0.5
+    and 1 s later (a 30-robot run lost about a second at each evaluation's end)."""
+    import time
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from arena_sim.sim_node import ArenaSim
+    from dpso_common import qos
+    from dpso_interfaces.srv import RandomizePose
+    for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        monkeypatch.setenv(k, ros_env[k])
+    n = 30
+    rclpy.init(args=['--ros-args', '-p', f'robots:={n}'])
+    try:
+        sim = ArenaSim()
+        robots = rclpy.create_node('robots')
+        clients = [robots.create_client(RandomizePose, '/arena_sim/randomize_pose',
+                                        qos_profile=qos.services(n)) for _ in range(n)]
+        deadline = time.monotonic() + 20
+        while not all(c.service_is_ready() for c in clients) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        futures = [c.call_async(RandomizePose.Request(robot_id=i))
+                   for i, c in enumerate(clients)]
+        time.sleep(0.5)        # every request reaches the simulator; nobody spins yet
+        ex = SingleThreadedExecutor()
+        ex.add_node(sim)
+        ex.add_node(robots)
+        deadline = time.monotonic() + 5
+        while not all(f.done() for f in futures) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        served = [i for i, f in enumerate(futures) if f.done() and f.result().success]
+        assert served == list(range(n))
+        assert sim.pending_teleports == set(range(n))
+        ex.shutdown()
+        robots.destroy_node()
+        sim.close()
+        sim.destroy_node()
+    finally:
+        rclpy.try_shutdown()

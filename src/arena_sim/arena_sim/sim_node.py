@@ -206,9 +206,13 @@ class ArenaSim(Node):
                     for t in ('ir_proximity', 'joint_states', 'cmd_vel')}
         self.clock_pub = self.create_publisher(Clock, '/clock', RELIABLE_10)
         self.poses_pub = self.create_publisher(TruePoses, '/arena_sim/true_poses', POSES_QOS)
-        self.create_service(RandomizePose, '/arena_sim/randomize_pose', self.on_randomize)
-        self.create_service(SetActive, '/arena_sim/set_active', self.on_set_active)
-        self.create_service(SetObstacles, '/arena_sim/set_obstacles', self.on_set_obstacles)
+        requests = qos.services(n)
+        self.create_service(RandomizePose, '/arena_sim/randomize_pose', self.on_randomize,
+                            qos_profile=requests)
+        self.create_service(SetActive, '/arena_sim/set_active', self.on_set_active,
+                            qos_profile=requests)
+        self.create_service(SetObstacles, '/arena_sim/set_obstacles', self.on_set_obstacles,
+                            qos_profile=requests)
         self.obstacles_pub = self.create_publisher(Obstacles, '/arena_sim/obstacles',
                                                    qos.OBSTACLES)
 

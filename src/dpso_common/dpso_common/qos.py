@@ -1,6 +1,7 @@
 """QoS of the swarm-wide topics, shared by publishers and subscribers (mismatched reliability
 silently means no communication)."""
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.qos import (QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy,
+                       qos_profile_services_default)
 
 # Particle bests: reliable, and kept for late joiners (a restarted robot, a robot that started
 # late) so they hear the others' last bests at once.
@@ -28,3 +29,15 @@ OBSTACLES = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
 # /clock where only the newest matters (the monitor's sim time): best effort, the last one
 CLOCK_SUB = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT,
                        durability=QoSDurabilityPolicy.VOLATILE)
+
+
+def services(robots):
+    """A service's queues (the simulator's services and the robots' clients) for a team of
+    `robots`: a request and a repeat from every robot. All robots ask to be moved at the same
+    step (their shuffles begin together), and rmw_fastrtps sends every response to every
+    client, which keeps the ones for it. With rclpy's default of 10, 30 robots lost requests
+    at the server and responses at the clients, and waited for the lockstep's reminders (0.5 s
+    each): about 1 s at every evaluation's end."""
+    return QoSProfile(depth=max(qos_profile_services_default.depth, 2 * int(robots)),
+                      reliability=qos_profile_services_default.reliability,
+                      durability=qos_profile_services_default.durability)

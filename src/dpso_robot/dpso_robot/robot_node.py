@@ -128,7 +128,8 @@ class RobotNode(Node):
         if p['neighborhood'] in ('model_a', 'model_b'):     # lbest never uses ranges
             self.create_subscription(RelativePositions, 'relative_positions', self.on_relpos,
                                      qos.SENSOR_SUB)
-        self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose')
+        self.reposition = self.create_client(RandomizePose, '/arena_sim/randomize_pose',
+                                             qos_profile=qos.services(p['robots']))
         self.relpos = RangeBuffer(RELPOS_KEPT, float(p['relpos_max_age']))
         self._deferred = None            # (reading, wall time) of a reading held back
         self._repositioning = None       # (reading, future or None): answered once moved
