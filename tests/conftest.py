@@ -86,6 +86,14 @@ class Processes:
 _counter = [0]
 
 
+@pytest.fixture(autouse=True, scope='session')
+def _no_stale_fastdds_shm():
+    """Before any test starts a participant: what killed processes left in /dev/shm (an empty
+    port file there makes every participant that opens it hang in its creation)."""
+    from dpso_experiments.shm import clean_stale_fastdds_shm
+    clean_stale_fastdds_shm()
+
+
 @pytest.fixture
 def ros_env():
     """Environment for child ROS processes: own domain, localhost discovery."""

@@ -3,6 +3,7 @@
 reads both without complaint (it prints XMLPARSER errors for a profile it cannot read, as the bad
 one here shows)."""
 import re
+import select
 import subprocess
 import sys
 
@@ -81,7 +82,8 @@ def test_participants_past_the_32_of_localhost_discovery_find_each_other(ros_env
     filler = subprocess.Popen([sys.executable, '-c', FILLER], env=env, stdout=subprocess.PIPE,
                               text=True)
     try:
-        assert filler.stdout.readline().strip() == 'up'       # ids 0 .. 31 taken
+        ready, _, _ = select.select([filler.stdout], [], [], 60)
+        assert ready and filler.stdout.readline().strip() == 'up'     # ids 0 .. 31 taken
         assert _probe_pair(env) == [['False', '33']] * 2, 'rmw now tries more than 32 ids?'
         profile = run_nodes.run_dds_profile('LOCALHOST', ros_env['ROS_DOMAIN_ID'], 10,
                                             str(tmp_path))

@@ -34,6 +34,36 @@ def test_only_old_unlocked_files_go(tmp_path):
     assert os.listdir(tmp_path) == ['other_file_el']
 
 
+
+def test_empty_files_of_dead_creators_go(tmp_path):
+    """A port or segment file left empty (its creator killed before sizing it) makes every
+    participant that opens it wait forever: it goes once old, unless a live process holds its
+    lock. A port some sender re-created, sized, without a lock file, stays (it works)."""
+    now = 1e9
+
+    def empty(name, age, lock=False):
+        (tmp_path / name).write_bytes(b'')
+        os.utime(tmp_path / name, (now - age, now - age))
+        if lock:
+            (tmp_path / (name + '_el')).write_bytes(b'')
+
+    empty('fastrtps_port7004', 3600)                         # killed while creating it
+    empty('fastrtps_5e9a0c1d2b3f4e5a', 3600, lock=True)      # its lock free: dead too
+    (tmp_path / 'sem.fastrtps_port7004_mutex').write_bytes(b'x' * 32)
+    empty('fastrtps_port7006', 5)                            # being created now
+    empty('fastrtps_port7008', 3600, lock=True)              # a live process holds it
+    held = os.open(tmp_path / 'fastrtps_port7008_el', os.O_RDONLY)
+    fcntl.flock(held, fcntl.LOCK_SH)
+    (tmp_path / 'fastrtps_port7010').write_bytes(b'x' * 64)  # sized: a sender's, it works
+    os.utime(tmp_path / 'fastrtps_port7010', (now - 3600, now - 3600))
+    try:
+        assert clean_stale_fastdds_shm(str(tmp_path), now=now) == 2
+    finally:
+        os.close(held)
+    assert sorted(os.listdir(tmp_path)) == ['fastrtps_port7006', 'fastrtps_port7008',
+                                            'fastrtps_port7008_el', 'fastrtps_port7010']
+
+
 def _port(d, port):
     (d / f'fastrtps_port{port}').write_bytes(b'x')
     (d / f'fastrtps_port{port}_el').write_bytes(b'x')

@@ -37,7 +37,7 @@ from . import run_nodes
 from .processes import prefix_argv
 from .rejoin import RejoinWatch, robot_of
 from .results import RunResults
-from .shm import PortReservation
+from .shm import PortReservation, clean_stale_fastdds_shm
 from .spec import LAUNCH, check, launch_text
 
 RESPAWN_DELAY = 1.0     # [s] of wall time before a dead node is started again
@@ -275,6 +275,7 @@ class LaunchRun:
 
 
 def _begin(context):
+    clean_stale_fastdds_shm()         # as scripts/run: left by processes killed before
     run = LaunchRun(values(context))
     moved = [LogInfo(msg=f'{run.out} held an earlier run: moved to {run.earlier}')]
     env = os.environ

@@ -7,7 +7,10 @@ a file whose lock can be taken belongs to a dead process (the rule of Fast DDS's
 shm clean`), unless it is young: a participant creates the file before it locks it, and a
 cleaner that came in between (another run starting at the same moment) would delete the port
 it goes on listening on, so that it never hears anything again. Files of live processes are
-never touched.
+never touched. An empty segment or port file (no `_el` lock file, or one nobody holds) is a
+dead process's too: one killed between creating the file and sizing it. Fast DDS waits for
+such a file to be initialised, forever: a participant that came to open it hung in its
+creation (seen here after a 50-robot run's stop, in the suite's 32-participant test).
 """
 import collections
 import fcntl
@@ -26,7 +29,7 @@ def clean_stale_fastdds_shm(shm_dir=SHM, min_age=MIN_AGE, now=None):
         names = os.listdir(shm_dir)
     except OSError:
         return 0
-    removed = 0
+    removed = _remove_empty(shm_dir, names, min_age, now)
     for f in names:
         if not (f.startswith('fastrtps_') and f.endswith('_el')):
             continue
@@ -49,6 +52,40 @@ def clean_stale_fastdds_shm(shm_dir=SHM, min_age=MIN_AGE, now=None):
             except OSError:
                 pass
         os.close(fd)
+        removed += 1
+    return removed
+
+
+def _remove_empty(shm_dir, names, min_age, now):
+    """Empty segments and ports older than min_age whose lock file, if any, nobody holds:
+    removed with their lock and mutex files. Returns how many."""
+    removed = 0
+    for f in names:
+        if not f.startswith('fastrtps_') or f.endswith('_el'):
+            continue
+        path = os.path.join(shm_dir, f)
+        try:
+            st = os.stat(path)
+        except OSError:
+            continue
+        if st.st_size != 0 or now - st.st_mtime < min_age:
+            continue
+        fd = None
+        try:
+            fd = os.open(path + '_el', os.O_RDONLY)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except FileNotFoundError:
+            pass                          # never locked: its creator died first
+        except OSError:
+            os.close(fd)
+            continue                      # held: a live process owns it
+        for victim in (path, path + '_el', os.path.join(shm_dir, f'sem.{f}_mutex')):
+            try:
+                os.unlink(victim)
+            except OSError:
+                pass
+        if fd is not None:
+            os.close(fd)
         removed += 1
     return removed
 
