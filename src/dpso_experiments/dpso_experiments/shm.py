@@ -29,65 +29,51 @@ def clean_stale_fastdds_shm(shm_dir=SHM, min_age=MIN_AGE, now=None):
         names = os.listdir(shm_dir)
     except OSError:
         return 0
-    removed = _remove_empty(shm_dir, names, min_age, now)
-    for f in names:
-        if not (f.startswith('fastrtps_') and f.endswith('_el')):
-            continue
-        lock = os.path.join(shm_dir, f)
-        try:
-            if now - os.stat(lock).st_mtime < min_age:
-                continue                  # perhaps created a moment ago, not yet locked
-            fd = os.open(lock, os.O_RDONLY)
-        except OSError:
-            continue
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            continue                      # held: a live process owns it
-        base = f[:-3]
-        for victim in (base, lock, os.path.join(shm_dir, f'sem.{base}_mutex')):
-            try:
-                os.unlink(victim if os.path.isabs(victim) else os.path.join(shm_dir, victim))
-            except OSError:
-                pass
-        os.close(fd)
-        removed += 1
-    return removed
-
-
-def _remove_empty(shm_dir, names, min_age, now):
-    """Empty segments and ports older than min_age whose lock file, if any, nobody holds:
-    removed with their lock and mutex files. Returns how many."""
     removed = 0
     for f in names:
-        if not f.startswith('fastrtps_') or f.endswith('_el'):
+        if not f.startswith('fastrtps_'):
             continue
-        path = os.path.join(shm_dir, f)
         try:
-            st = os.stat(path)
+            st = os.stat(os.path.join(shm_dir, f))
         except OSError:
+            continue                      # gone meanwhile (removed with its segment)
+        if now - st.st_mtime < min_age:
+            continue                      # perhaps created a moment ago, not yet locked
+        if f.endswith('_el'):
+            base = f[:-3]                 # a lock file: stale if nobody holds it
+        elif st.st_size == 0:
+            base = f                      # empty: its creator died before sizing it
+        else:
             continue
-        if st.st_size != 0 or now - st.st_mtime < min_age:
-            continue
-        fd = None
-        try:
-            fd = os.open(path + '_el', os.O_RDONLY)
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except FileNotFoundError:
-            pass                          # never locked: its creator died first
-        except OSError:
-            os.close(fd)
-            continue                      # held: a live process owns it
-        for victim in (path, path + '_el', os.path.join(shm_dir, f'sem.{f}_mutex')):
+        fd = _dead_lock(os.path.join(shm_dir, base + '_el'))
+        if fd is None or (fd < 0 and base != f):
+            continue                      # held by a live process (or gone meanwhile)
+        for victim in (base, base + '_el', f'sem.{base}_mutex'):
             try:
-                os.unlink(victim)
+                os.unlink(os.path.join(shm_dir, victim))
             except OSError:
                 pass
-        if fd is not None:
+        if fd >= 0:
             os.close(fd)
         removed += 1
     return removed
+
+
+def _dead_lock(lock):
+    """The lock file `lock` taken (its fd: its owner is dead), -1 where there is none, None
+    where a live process holds it."""
+    try:
+        fd = os.open(lock, os.O_RDONLY)
+    except FileNotFoundError:
+        return -1
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
 
 
 _PORT = re.compile(r'^fastrtps_port(\d+)_el$')
